@@ -1,0 +1,36 @@
+"""Names, types and units of the CCD layers and attributes (DESIGN.md, "Contracts between the stages").
+
+These are the interfaces other stages rely on: change one and you change every reader.
+"""
+
+from __future__ import annotations
+
+# SHAPE building attributes: name -> (pyshp field type, size, decimals, units, meaning)
+BUILDING_FIELDS: dict[str, tuple[str, int, int, str, str]] = {
+    "bid": ("N", 10, 0, "1", "unique building id within the layer"),
+    "src_id": ("C", 64, 0, "1", "id of the feature in the source data set (file, gml:id, ...)"),
+    "area": ("F", 16, 3, "m2", "footprint area in the layer's CRS"),
+    "height": ("F", 10, 3, "m", "height of the roof above the ground"),
+    "storeys": ("N", 4, 0, "1", "number of storeys above ground"),
+    "h_source": ("C", 10, 0, "1", "'measured' (from the source) or 'estimated' (area relation)"),
+    "type": ("C", 32, 0, "1", "building type or usage as given by the source ('' if none)"),
+}
+
+# Attributes added by the seismic stage (arrow iv).
+DAMAGE_FIELDS: dict[str, tuple[str, int, int, str, str]] = {
+    "drift_max": ("F", 12, 6, "rad", "maximum inter-storey drift angle from the SRA"),
+    "collapsed": ("L", 1, 0, "1", "True when drift_max exceeds the threshold r0"),
+}
+
+H_SOURCES = ("measured", "estimated")
+
+# GRID layers: name -> (units, long_name). Every data variable is float32 unless noted.
+GRID_LAYERS: dict[str, tuple[str, str]] = {
+    "elevation": ("m", "ground elevation above the vertical datum"),
+    "building_id": ("1", "bid of the building covering the cell centre (-1: none)"),
+    "building_height": ("m", "height of the building covering the cell centre (0: none)"),
+    "surface": ("m", "elevation plus building height"),
+    "max_depth": ("m", "maximum inundation depth"),
+    "max_speed": ("m s-1", "maximum depth-averaged flow speed"),
+    "arrival_time": ("s", "first time the depth exceeds the arrival threshold"),
+}

@@ -1,0 +1,100 @@
+"""Load and validate the scenario configuration against the JSON schemas in ``workflow/schemas/``.
+
+Every ``*.schema.yaml`` file there describes some top-level sections of the config (under
+``properties:``); they are merged into one schema. Validation
+
+* rejects unknown keys at every level, naming the key, where it sits and the file it came from,
+  and suggesting the closest allowed key;
+* fills in every ``default:`` so rules see complete sections;
+* reports type and range errors with the dotted path of the value.
+"""
+
+from __future__ import annotations
+
+import copy
+import difflib
+from pathlib import Path
+
+import jsonschema
+import yaml
+
+from ccd.errors import CCDError
+
+SCHEMA_DIR = Path(__file__).resolve().parent.parent / "workflow" / "schemas"
+
+
+def load_schema(schema_dir: Path = SCHEMA_DIR) -> dict:
+    """Merge the top-level ``properties`` of every schema file into one object schema."""
+    merged = {"type": "object", "additionalProperties": False, "properties": {}, "required": []}
+    files = sorted(Path(schema_dir).glob("*.schema.yaml"))
+    if not files:
+        raise CCDError(schema_dir, "no *.schema.yaml files found")
+    for f in files:
+        part = yaml.safe_load(f.read_text())
+        for key, sub in part.get("properties", {}).items():
+            if key in merged["properties"]:
+                raise CCDError(f, f"top-level key {key!r} is defined by two schema files")
+            merged["properties"][key] = sub
+        merged["required"] += part.get("required", [])
+    return merged
+
+
+def _with_defaults(validator_class):
+    validate_props = validator_class.VALIDATORS["properties"]
+
+    def set_defaults(validator, properties, instance, schema):
+        if isinstance(instance, dict):
+            for prop, sub in properties.items():
+                if "default" in sub and prop not in instance:
+                    instance[prop] = copy.deepcopy(sub["default"])
+        yield from validate_props(validator, properties, instance, schema)
+
+    return jsonschema.validators.extend(validator_class, {"properties": set_defaults})
+
+
+_Validator = _with_defaults(jsonschema.Draft202012Validator)
+
+
+def _describe(error: jsonschema.ValidationError, source: str) -> CCDError:
+    where = ".".join(str(p) for p in error.absolute_path) or "<top level>"
+    if error.validator == "additionalProperties":
+        allowed = sorted(error.schema.get("properties", {}))
+        extra = sorted(set(error.instance) - set(allowed))
+        bad = extra[0] if extra else "?"
+        close = difflib.get_close_matches(bad, allowed, n=1)
+        hint = f"did you mean {close[0]!r}? " if close else ""
+        return CCDError(source, f"unknown key {bad!r} in {where}",
+                        fix=f"{hint}allowed keys there: {allowed}")
+    return CCDError(source, f"invalid value at {where}: {error.message}",
+                    fix=error.schema.get("description", "see workflow/schemas/"))
+
+
+def validate_config(config: dict, source: str = "config", schema: dict | None = None) -> dict:
+    """Validate ``config`` in place (defaults filled) and return it; raise :class:`CCDError`."""
+    schema = schema or load_schema()
+    validator = _Validator(schema)
+    errors = sorted(validator.iter_errors(config), key=lambda e: (len(e.absolute_path), e.path))
+    if errors:
+        raise _describe(errors[0], source)
+    return config
+
+
+def load_config(path, overrides: dict | None = None) -> dict:
+    """Read a YAML config file, apply ``overrides`` (deep-merged) and validate it."""
+    path = Path(path)
+    try:
+        config = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as exc:
+        raise CCDError(path, f"not valid YAML ({exc})") from exc
+    if overrides:
+        deep_update(config, overrides)
+    return validate_config(config, source=str(path))
+
+
+def deep_update(base: dict, new: dict) -> dict:
+    for k, v in new.items():
+        if isinstance(v, dict) and isinstance(base.get(k), dict):
+            deep_update(base[k], v)
+        else:
+            base[k] = v
+    return base

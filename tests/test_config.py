@@ -1,0 +1,40 @@
+"""Config schema: unknown keys rejected with the key and file named; defaults filled."""
+
+import copy
+
+import pytest
+import yaml
+
+from ccd import CCDError
+from scripts.configuration import load_config, validate_config
+
+
+def test_default_config_validates_and_gets_defaults(root):
+    config = load_config(root / "config" / "config.yaml")
+    assert config["results_dir"] == "results"
+    assert config["mpi"]["launcher"] == "mpiexec"
+    assert config["buildings"]["min_area"] > 0
+
+
+def test_misspelt_key_names_key_file_and_suggestion(root, tmp_path):
+    config = yaml.safe_load((root / "config" / "config.yaml").read_text())
+    config["buildings"]["min_aera"] = 3.0
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump(config))
+    with pytest.raises(CCDError) as err:
+        load_config(bad)
+    msg = str(err.value)
+    assert "bad.yaml" in msg and "'min_aera'" in msg and "buildings" in msg
+    assert "did you mean 'min_area'" in msg
+
+
+def test_unknown_top_level_key_and_wrong_type(root):
+    base = yaml.safe_load((root / "config" / "config.yaml").read_text())
+    config = copy.deepcopy(base)
+    config["domian"] = {}
+    with pytest.raises(CCDError, match="unknown key 'domian'"):
+        validate_config(config, "cfg.yaml")
+    config = copy.deepcopy(base)
+    config["dem"]["resolution"] = -1
+    with pytest.raises(CCDError, match=r"cfg\.yaml: invalid value at dem\.resolution"):
+        validate_config(config, "cfg.yaml")

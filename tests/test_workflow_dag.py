@@ -1,0 +1,41 @@
+"""The Snakemake DAG on the default config: the dry run succeeds and lists the expected rules."""
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+
+def snakemake(root, *args, cwd=None):
+    cmd = [sys.executable, "-m", "snakemake", "--snakefile", str(root / "Snakefile"), *args]
+    return subprocess.run(cmd, cwd=cwd or root, capture_output=True, text=True, timeout=300)
+
+
+def planned_rules(stdout: str) -> dict[str, int]:
+    """Parse the 'Job stats' table of a dry run into {rule: count}."""
+    rules = {}
+    for line in stdout.splitlines():
+        m = re.match(r"^(\w+)\s+(\d+)$", line.strip())
+        if m and m.group(1) != "total":
+            rules[m.group(1)] = int(m.group(2))
+    return rules
+
+
+def test_dry_run_default_config_lists_city_rules(root, tmp_path):
+    res = snakemake(root, "-n", "--directory", str(root), "--config", f"results_dir={tmp_path}")
+    assert res.returncode == 0, res.stderr[-3000:]
+    rules = planned_rules(res.stdout)
+    for rule in ("build_buildings", "build_elevation", "render_city", "all"):
+        assert rules.get(rule, 0) >= 1, (rule, rules)
+
+
+def test_misspelt_config_key_stops_the_workflow(root, tmp_path):
+    bad = tmp_path / "bad.yaml"
+    text = (root / "config" / "config.yaml").read_text().replace("min_area:", "min_aera:")
+    bad.write_text(text)
+    res = snakemake(root, "-n", "--directory", str(root), "--configfile", str(bad))
+    assert res.returncode != 0
+    assert "unknown key 'min_aera'" in res.stderr + res.stdout
+    assert "bad.yaml" in res.stderr + res.stdout

@@ -50,6 +50,15 @@ def _snap(v: float) -> float:
     return k * _SNAP_STEP if abs(v - k * _SNAP_STEP) < _SNAP_TOL else v
 
 
+def _spacing(a: float, b: float, n: int) -> float:
+    """(b - a) / n; for snapped corners from their integer multiples of 15", so that adjacent tiles
+    of one product get bit-identical spacings (35.2541667 - 35.25 loses digits; 1 / 18000 does not)."""
+    ka, kb = a / _SNAP_STEP, b / _SNAP_STEP
+    if ka == round(ka) and kb == round(kb):
+        return (round(kb) - round(ka)) / (240.0 * n)
+    return (b - a) / n
+
+
 def _decode(data: bytes) -> str:
     """The XML text with its declaration removed (ElementTree rejects multi-byte encodings like Shift_JIS)."""
     m = re.match(rb"\s*<\?xml[^>]*encoding=[\"']([A-Za-z0-9_\-]+)[\"'][^>]*\?>", data)
@@ -134,7 +143,7 @@ def parse_dem_element(dem, where: str, sea_level: float | None, crs) -> DemRaste
         grid = grid[:, ::-1]
     if m.group(2) == "-":  # rows north to south -> flip to ascending latitude
         grid = grid[::-1]
-    dlon, dlat = (lon1 - lon0) / nx, (lat1 - lat0) / ny
+    dlon, dlat = _spacing(lon0, lon1, nx), _spacing(lat0, lat1, ny)
     file_crs = SRS.get(srs)
     if file_crs is None and not crs:
         raise CCDError(where, f"unknown srsName {srs!r} (known: {sorted(SRS)})",

@@ -21,7 +21,6 @@ Steps, each a function the tests import:
    atomically, with the provenance line in ``history``.
 """
 
-from __future__ import annotations
 
 import glob
 import json
@@ -314,9 +313,12 @@ def fill_nodata(elev: np.ndarray, spec: GridSpec, covered: np.ndarray | None = N
              "max_fill_distance": 0.0}
     if not miss.any():
         return elev, filled, stats
-    if p["policy"] == "fail" or miss.all():
-        raise _nodata_error(elev, covered, spec, files, "fail" if p["policy"] == "fail" else "fill",
-                            p["max_distance"])
+    if miss.all():
+        raise CCDError("; ".join(files), f"no grid vertex of the domain gets an elevation "
+                       f"({stats['outside']} of {elev.size} lie outside every tile, the rest on no-data)",
+                       fix="check that the tiles cover the domain (CRS of the tiles and of the domain)")
+    if p["policy"] == "fail":
+        raise _nodata_error(elev, covered, spec, files, "fail")
     edge = ~miss & binary_dilation(miss, structure=np.ones((3, 3), bool))
     ej, ei = np.nonzero(edge)
     qj, qi = np.nonzero(miss)

@@ -329,9 +329,12 @@ def test_merewether_default_config(root, tmp_path):
     (m,) = read_dem(root / "data" / "merewether" / "topography1.zip", format="esri_ascii")
     assert np.nanmin(m.values) - 1e-3 <= e.min() and e.max() <= np.nanmax(m.values) + 1e-3
     # the domain's west column and south row lie outside the DEM's cell centres (by 0.29 m and 0.93 m),
-    # and the DEM has 73 no-data cells in its west column: those vertices, and only those, are filled
+    # and the DEM has 73 no-data cells (41 at the north of its west column, 32 at the east of its south
+    # row): vertices whose stencil touches those, and only those, are filled
     fl = ds["elevation_filled"].values.astype(bool)
     assert fl[:, 0].all() and fl[0, :].all() and s["filled"] == fl.sum() < 0.01 * fl.size
+    X, Y = np.meshgrid(ds["x"].values, ds["y"].values)
+    np.testing.assert_array_equal(fl, np.isnan(sample(m, X, Y)[0]))
     assert s["max_fill_distance"] <= 2.0
     # away from the fill, the 1 m grid matches the (0.99994 m) source at its nearly coincident points
     assert abs(float(ds["elevation"].sel(x=382400.0, y=6354500.0)) -

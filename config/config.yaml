@@ -3,7 +3,7 @@
 # by UNSW Water Research Laboratory; ANUGA is Apache-2.0, see data/merewether/anuga_LICENSE.txt).
 scenario: merewether
 crs: "EPSG:32756"          # WGS 84 / UTM zone 56S, the CRS of the source data
-domain: {xmin: 382250.0, ymin: 6354265.0, xmax: 382570.0, ymax: 6354680.0}
+domain: {xmin: 382251.0, ymin: 6354266.0, xmax: 382570.0, ymax: 6354680.0}   # inside the DEM (cell centres 382250.29 .. 382570.27 E)
 
 buildings:
   sources:

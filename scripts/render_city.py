@@ -1,6 +1,5 @@
 """Fig. 3.1 of the study: the city model -- terrain with the extruded buildings -- rendered off screen."""
 
-from __future__ import annotations
 
 import logging
 

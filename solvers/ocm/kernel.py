@@ -1,0 +1,308 @@
+"""Numba time-integration kernel over all buildings (condensed storey chains, see :mod:`solvers.ocm`).
+
+Each building is two uncoupled chains (its two principal directions), each of ``n`` floors. Storey
+``i`` (between floor ``i-1`` and floor ``i``; floor 0 is the ground) is a *composite storey*: the
+flexural spring (bending springs of its columns and beams, condensed) in series with the shear spring
+(shear springs of its columns), both Takeda springs (:mod:`solvers.ocm.takeda`), plus the P-Delta
+term ``-P_i / h_i * delta_i`` (``P_i`` the weight carried by the storey). The internal point between
+the two series springs is massless and solved locally in every state determination (safeguarded
+Newton on ``Q_b(x) = Q_s(delta - x)``, both monotone).
+
+Time integration: Newmark average acceleration (gamma = 1/2, beta = 1/4) in relative displacements,
+``M a + C v + R(u) = -M 1 a_g``, with full Newton iterations from the committed state (the tangent
+of the chain is tridiagonal: Thomas algorithm). The record step is divided into ``nsub`` solver steps
+with the ground acceleration interpolated linearly. A solver step whose Newton iterations do not
+converge in ``max_iter`` is retried from the state at the start of the record step with twice as
+many sub-steps, up to ``2 ** max_level`` times as many; a record step that still fails is accepted
+and counted in ``failures``. Damping ``C = a0 M + a1 K0`` (``K0`` the initial elastic chain
+stiffness, without P-Delta): stiffness-proportional (a0 = 0) or Rayleigh.
+
+The kernel is called on windows of record steps ``[k0, k1)`` so that the driver can report progress;
+all state lives in the arrays passed in.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from solvers.ocm.takeda import NSTATE, KT, walk
+
+# per-building counters
+FAIL, SUBSTEPS, MAXLEVEL = 0, 1, 2
+NCOUNT = 3
+
+
+@njit(cache=True)
+def _storey_force(pb, pss, sb, ss, scr_b, scr_s, delta, x0, fscale):
+    """Composite storey: returns (Q, k_t, x) for storey drift ``delta`` from committed states.
+
+    ``x`` is the flexural part of the drift; ``x0`` the starting guess.
+    """
+    if pss[0] <= 0.0:  # rigid shear spring: flexural spring alone
+        scr_b[:] = sb
+        q = walk(pb, scr_b, delta)
+        return q, scr_b[KT], delta
+    if pb[0] <= 0.0:
+        scr_s[:] = ss
+        q = walk(pss, scr_s, delta)
+        return q, scr_s[KT], 0.0
+    x = x0
+    lo = -1.0e300
+    hi = 1.0e300
+    qb = 0.0
+    kb = 1.0
+    ks = 1.0
+    for it in range(60):
+        scr_b[:] = sb
+        qb = walk(pb, scr_b, x)
+        kb = scr_b[KT]
+        scr_s[:] = ss
+        qs = walk(pss, scr_s, delta - x)
+        ks = scr_s[KT]
+        r = qb - qs
+        if abs(r) <= 1e-12 * fscale:
+            break
+        if r > 0.0:
+            hi = x
+        else:
+            lo = x
+        xn = x - r / (kb + ks)
+        if it > 20 or xn <= lo or xn >= hi:
+            if lo > -1.0e299 and hi < 1.0e299:
+                xn = 0.5 * (lo + hi)
+        if xn == x:
+            break
+        x = xn
+    return qb, kb * ks / (kb + ks), x
+
+
+@njit(cache=True)
+def _chain_forces(n, so, dirn, u, spb, sps, stb, sts, scr_b, scr_s, xb, geo, fscale, q, kt):
+    """State determination of one chain: storey shears ``q`` and tangents ``kt`` at ``u``."""
+    prev = 0.0
+    for i in range(n):
+        j = so + i
+        delta = u[i] - prev
+        prev = u[i]
+        qi, ki, x = _storey_force(spb[j, dirn], sps[j, dirn], stb[j, dirn], sts[j, dirn],
+                                  scr_b, scr_s, delta, xb[j, dirn], fscale)
+        xb[j, dirn] = x
+        q[i] = qi - geo[j] * delta
+        kt[i] = ki - geo[j]
+
+
+@njit(cache=True)
+def _commit_chain(n, so, dirn, u, spb, sps, stb, sts, xb):
+    prev = 0.0
+    for i in range(n):
+        j = so + i
+        delta = u[i] - prev
+        prev = u[i]
+        if sps[j, dirn][0] <= 0.0:
+            walk(spb[j, dirn], stb[j, dirn], delta)
+        elif spb[j, dirn][0] <= 0.0:
+            walk(sps[j, dirn], sts[j, dirn], delta)
+        else:
+            walk(spb[j, dirn], stb[j, dirn], xb[j, dirn])
+            walk(sps[j, dirn], sts[j, dirn], delta - xb[j, dirn])
+
+
+@njit(cache=True)
+def _newmark_step(n, so, fo, dirn, dt, ag1, mass, cm, ck, spb, sps, stb, sts, xb, geo,
+                  u, v, a, un, vn, an, ut, q, kt, rr, dg, lo, up, cp, dp, scr_b, scr_s,
+                  fscale, tol, max_iter):
+    """One Newmark step of one chain; (u, v, a) committed in/out. Returns True if converged."""
+    c1 = 4.0 / (dt * dt)
+    c2 = 2.0 / dt
+    for i in range(n):
+        un[i] = u[fo + i, dirn]
+        vn[i] = v[fo + i, dirn]
+        an[i] = a[fo + i, dirn]
+        ut[i] = un[i] + dt * vn[i]  # predictor
+    converged = False
+    for it in range(max_iter):
+        _chain_forces(n, so, dirn, ut, spb, sps, stb, sts, scr_b, scr_s, xb, geo, fscale, q, kt)
+        rmax = 0.0
+        for i in range(n):
+            j = so + i
+            ai = c1 * (ut[i] - un[i]) - 2.0 * c2 * vn[i] - an[i]
+            vi = c2 * (ut[i] - un[i]) - vn[i]
+            vb = 0.0
+            if i > 0:
+                vb = c2 * (ut[i - 1] - un[i - 1]) - vn[i - 1]
+            cv = cm[j, dirn] * vi + ck[j, dirn] * (vi - vb)
+            if i + 1 < n:
+                va = c2 * (ut[i + 1] - un[i + 1]) - vn[i + 1]
+                cv -= ck[j + 1, dirn] * (va - vi)
+            qa = q[i + 1] if i + 1 < n else 0.0
+            r = -mass[j] * ag1 - mass[j] * ai - cv - (q[i] - qa)
+            rr[i] = r
+            if abs(r) > rmax:
+                rmax = abs(r)
+            # tridiagonal effective tangent: diag, lower (i, i-1), upper (i, i+1)
+            kup = kt[i + 1] if i + 1 < n else 0.0
+            cup = ck[j + 1, dirn] if i + 1 < n else 0.0
+            dg[i] = kt[i] + kup + c2 * (cm[j, dirn] + ck[j, dirn] + cup) + c1 * mass[j]
+            up[i] = -kup - c2 * cup
+            lo[i] = -kt[i] - c2 * ck[j, dirn]
+        if rmax <= tol * fscale:
+            converged = True
+            break
+        # Thomas algorithm
+        cp[0] = up[0] / dg[0]
+        dp[0] = rr[0] / dg[0]
+        for i in range(1, n):
+            den = dg[i] - lo[i] * cp[i - 1]
+            cp[i] = up[i] / den
+            dp[i] = (rr[i] - lo[i] * dp[i - 1]) / den
+        for i in range(n - 1, -1, -1):
+            if i < n - 1:
+                dp[i] -= cp[i] * dp[i + 1]
+            ut[i] += dp[i]
+    if not converged:
+        return False
+    _commit_chain(n, so, dirn, ut, spb, sps, stb, sts, xb)
+    for i in range(n):
+        u[fo + i, dirn] = ut[i]
+        a[fo + i, dirn] = c1 * (ut[i] - un[i]) - 2.0 * c2 * vn[i] - an[i]
+        v[fo + i, dirn] = c2 * (ut[i] - un[i]) - vn[i]
+    return True
+
+
+@njit(parallel=True, cache=True)
+def run_window(k0, k1, ag_e, ag_n, dt_rec, nsub, max_level, tol, max_iter, dec,
+               s_off, cos_t, sin_t, mass, height, geo, cm, ck, fscale,
+               spb, sps, stb, sts, xb, u, v, a,
+               hist, drift_max, drift_dir_max, roof_max, roof_dir_max, t_peak, u_peak, counts):
+    """Advance every building from record step ``k0`` to ``k1`` (see module docstring).
+
+    Shapes: storeys are indexed globally ``j`` (building b owns ``s_off[b]:s_off[b+1]``); floors
+    share the storey index (floor i is the top of storey i). ``spb/sps`` (nj, 2, 6) flexural/shear
+    spring parameters per direction, ``stb/sts`` (nj, 2, NSTATE) their committed states, ``xb``
+    (nj, 2) flexural part of the drift, ``u v a`` (nj, 2) relative floor motion in building axes,
+    ``hist`` (nj, 2, nout) floor displacements in CRS axes (east, north) every ``dec`` record steps,
+    ``drift_max`` (nj) max vector storey drift angle, ``drift_dir_max`` (nj, 2) per building axis,
+    ``roof_max`` (nb) max vector roof drift angle, ``roof_dir_max`` (nb, 2), ``t_peak`` (nb) time of
+    ``roof_max``, ``u_peak`` (nj, 2) floor displacements (CRS axes) at ``t_peak``, ``counts`` (nb, 3).
+    """
+    nb = s_off.size - 1
+    for b in prange(nb):
+        so = s_off[b]
+        n = s_off[b + 1] - so
+        if n == 0:
+            continue
+        ct = cos_t[b]
+        st = sin_t[b]
+        htot = 0.0
+        for i in range(n):
+            htot += height[so + i]
+        q = np.empty(n + 1)
+        kt = np.empty(n + 1)
+        rr = np.empty(n)
+        dg = np.empty(n)
+        lo = np.empty(n)
+        up = np.empty(n)
+        cp = np.empty(n)
+        dp = np.empty(n)
+        un = np.empty(n)
+        vn = np.empty(n)
+        an = np.empty(n)
+        ut = np.empty(n)
+        scr_b = np.empty(NSTATE)
+        scr_s = np.empty(NSTATE)
+        # backups for retrying a record step with finer sub-steps
+        bu = np.empty((n, 2))
+        bv = np.empty((n, 2))
+        ba = np.empty((n, 2))
+        bx = np.empty((n, 2))
+        bsb = np.empty((n, 2, NSTATE))
+        bss = np.empty((n, 2, NSTATE))
+        for k in range(k0, k1):
+            ge0 = ag_e[k]
+            gn0 = ag_n[k]
+            ge1 = ag_e[k + 1]
+            gn1 = ag_n[k + 1]
+            # ground acceleration in building axes x (along the long side) and y
+            gx0 = ct * ge0 + st * gn0
+            gy0 = -st * ge0 + ct * gn0
+            gx1 = ct * ge1 + st * gn1
+            gy1 = -st * ge1 + ct * gn1
+            for i in range(n):
+                for d in range(2):
+                    bu[i, d] = u[so + i, d]
+                    bv[i, d] = v[so + i, d]
+                    ba[i, d] = a[so + i, d]
+                    bx[i, d] = xb[so + i, d]
+                    bsb[i, d, :] = stb[so + i, d, :]
+                    bss[i, d, :] = sts[so + i, d, :]
+            level = 0
+            ok = True
+            while True:
+                m = nsub * (1 << level)
+                h = dt_rec / m
+                ok = True
+                for jsub in range(m):
+                    f = (jsub + 1.0) / m
+                    for d in range(2):
+                        g1 = (gx0 + f * (gx1 - gx0)) if d == 0 else (gy0 + f * (gy1 - gy0))
+                        if not _newmark_step(n, so, so, d, h, g1, mass, cm, ck, spb, sps, stb, sts,
+                                             xb, geo, u, v, a, un, vn, an, ut, q, kt, rr, dg, lo, up,
+                                             cp, dp, scr_b, scr_s, fscale[b], tol, max_iter):
+                            ok = False
+                            break
+                    if not ok:
+                        break
+                if ok or level >= max_level:
+                    break
+                for i in range(n):
+                    for d in range(2):
+                        u[so + i, d] = bu[i, d]
+                        v[so + i, d] = bv[i, d]
+                        a[so + i, d] = ba[i, d]
+                        xb[so + i, d] = bx[i, d]
+                        stb[so + i, d, :] = bsb[i, d, :]
+                        sts[so + i, d, :] = bss[i, d, :]
+                level += 1
+            if not ok:
+                counts[b, FAIL] += 1
+            counts[b, SUBSTEPS] += nsub * (1 << level)
+            if level > counts[b, MAXLEVEL]:
+                counts[b, MAXLEVEL] = level
+            # response measures at the end of the record step
+            px = 0.0
+            py = 0.0
+            for i in range(n):
+                j = so + i
+                dx = u[j, 0] - px
+                dy = u[j, 1] - py
+                px = u[j, 0]
+                py = u[j, 1]
+                hh = height[j]
+                r = np.sqrt(dx * dx + dy * dy) / hh
+                if r > drift_max[j]:
+                    drift_max[j] = r
+                if abs(dx) / hh > drift_dir_max[j, 0]:
+                    drift_dir_max[j, 0] = abs(dx) / hh
+                if abs(dy) / hh > drift_dir_max[j, 1]:
+                    drift_dir_max[j, 1] = abs(dy) / hh
+            jr = so + n - 1
+            rr_ = np.sqrt(u[jr, 0] ** 2 + u[jr, 1] ** 2) / htot
+            if abs(u[jr, 0]) / htot > roof_dir_max[b, 0]:
+                roof_dir_max[b, 0] = abs(u[jr, 0]) / htot
+            if abs(u[jr, 1]) / htot > roof_dir_max[b, 1]:
+                roof_dir_max[b, 1] = abs(u[jr, 1]) / htot
+            if rr_ > roof_max[b]:
+                roof_max[b] = rr_
+                t_peak[b] = (k + 1) * dt_rec
+                for i in range(n):
+                    j = so + i
+                    u_peak[j, 0] = ct * u[j, 0] - st * u[j, 1]
+                    u_peak[j, 1] = st * u[j, 0] + ct * u[j, 1]
+            if (k + 1) % dec == 0:
+                io = (k + 1) // dec
+                if io < hist.shape[2]:
+                    for i in range(n):
+                        j = so + i
+                        hist[j, 0, io] = ct * u[j, 0] - st * u[j, 1]
+                        hist[j, 1, io] = st * u[j, 0] + ct * u[j, 1]

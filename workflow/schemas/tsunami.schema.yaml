@@ -1,0 +1,114 @@
+# Arrows (v) and (vi): CCD SHAPE -> GRID (building heights) and CCD GRID -> SPH particles.
+$schema: "https://json-schema.org/draft/2020-12/schema"
+type: object
+properties:
+  tsunami:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: "rasterisation of the buildings and the SPH particle model of the city and the input tsunami"
+    properties:
+      small_footprints:
+        enum: [drop, keep_one_cell]
+        default: keep_one_cell
+        description: "footprints that hold no grid-cell centre: 'drop' them (GDAL's behaviour) or keep each as the one cell nearest to a point on its surface"
+      particle_spacing:
+        type: number
+        exclusiveMinimum: 0
+        default: 1.0
+        description: "lattice spacing dx of the particles (m); an integer multiple or an integer fraction of the CCD grid spacing (the study: 1 m)"
+      smoothing_length_factor:
+        type: number
+        exclusiveMinimum: 0
+        default: 1.3
+        description: "smoothing length h = factor x particle spacing (1); sets the boundary layers ceil(2h/dx)"
+      rho0:
+        type: number
+        exclusiveMinimum: 0
+        default: 1000.0
+        description: "reference density of water (kg m-3, Table 3.1: 1.0e3)"
+      c0:
+        type: [number, "null"]
+        exclusiveMinimum: 0
+        default: null
+        description: "reference speed of sound (m s-1); null: 10 x max(|v0|, sqrt(2 g D)) with D the deepest water column"
+      gravity:
+        type: number
+        exclusiveMinimum: 0
+        default: 9.81
+        description: "gravitational acceleration (m s-2), acting along -z"
+      input_region:
+        type: object
+        additionalProperties: false
+        default: {side: west, width: 40.0}
+        description: "plan area of the input tsunami block; give exactly one of box, polygon or side (coordinates in the scenario's crs, m)"
+        properties:
+          box:
+            type: [object, "null"]
+            default: null
+            additionalProperties: false
+            required: [xmin, ymin, xmax, ymax]
+            description: "axis-aligned rectangle (m, scenario crs)"
+            properties:
+              xmin: {type: number, description: "west edge (m)"}
+              ymin: {type: number, description: "south edge (m)"}
+              xmax: {type: number, description: "east edge (m)"}
+              ymax: {type: number, description: "north edge (m)"}
+          polygon:
+            type: [array, "null"]
+            default: null
+            minItems: 3
+            items: {type: array, minItems: 2, maxItems: 2, items: {type: number}}
+            description: "polygon vertices [[x, y], ...] (m, scenario crs), closed implicitly"
+          side:
+            enum: [west, east, south, north, null]
+            default: null
+            description: "a strip along this side of the domain, `width` wide, over the whole side"
+          width:
+            type: number
+            exclusiveMinimum: 0
+            default: 40.0
+            description: "width of the `side` strip (m)"
+      water:
+        type: object
+        additionalProperties: false
+        default: {height: 12.0}
+        description: "free surface of the input block; give exactly one of height or level"
+        properties:
+          height:
+            type: [number, "null"]
+            exclusiveMinimum: 0
+            default: null
+            description: "water surface this far above the ground of each column (m; the study: a block 12 m high)"
+          level:
+            type: [number, "null"]
+            default: null
+            description: "water surface at this elevation (m above the vertical datum of the elevation grid)"
+      initial_velocity:
+        type: array
+        minItems: 3
+        maxItems: 3
+        items: {type: number}
+        default: [5.0, 0.0, 0.0]
+        description: "velocity of every fluid particle at t = 0 (m s-1, x y z; the study: 5 m s-1 towards the city)"
+      side_walls:
+        type: array
+        uniqueItems: true
+        items: {enum: [west, east, south, north]}
+        default: []
+        description: "domain sides closed by a vertical wall of boundary particles (boundary_layers thick, up to the trim level); other sides are open (particles leaving are removed by the solver)"
+      trim:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: "which boundary particles are left out because no fluid can reach them"
+        properties:
+          rule:
+            enum: [head, none]
+            default: head
+            description: "'head': drop boundary particles above the head level z_max = max water surface + head_factor x (deepest column + |v0|^2 / 2g); 'none': keep all"
+          head_factor:
+            type: number
+            minimum: 1.0
+            default: 3.0
+            description: "safety factor on the energy head (1); 3 covers the dam-break front (Ritter: speed 2 sqrt(g D), stagnation head 2 D) plus the initial velocity head with margin"

@@ -69,7 +69,8 @@ def read_shapefile(path, *, crs=None, fields=None):
         reader = shapefile.Reader(str(path), encoding=encoding)
     except Exception as exc:
         raise CCDError(path, f"cannot open the shapefile ({type(exc).__name__}: {exc})",
-                       fix="the .shp/.shx/.dbf set is incomplete or not a shapefile") from exc
+                       fix="the file is truncated or corrupt, its .shx/.dbf is missing, or it is "
+                           "not a shapefile; re-export it") from exc
     with reader:
         names = [f[0] for f in reader.fields[1:]]
         cols = resolve_fields(path, names, fields)

@@ -137,22 +137,22 @@ def _scanline_fill(vx, vy, ring_off, poly_off, order, values, xl, yl, out, writt
 # --------------------------------------------------------------------------------------------------
 
 def pack_polygons(polygons, x0: float, y0: float):
-    """Flatten shapely polygons into the kernel's ring arrays, shifted by ``(x0, y0)``."""
-    vx, vy, ring_off, poly_off = [], [], [0], [0]
-    n = 0
-    for poly in polygons:
-        rings = [poly.exterior, *poly.interiors] if not poly.is_empty else []
-        for ring in rings:
-            c = np.asarray(ring.coords, dtype=np.float64)
-            if len(c) > 1 and c[0, 0] == c[-1, 0] and c[0, 1] == c[-1, 1]:
-                c = c[:-1]
-            vx.append(c[:, 0] - x0)
-            vy.append(c[:, 1] - y0)
-            n += len(c)
-            ring_off.append(n)
-        poly_off.append(len(ring_off) - 1)
-    cat = (lambda a: np.ascontiguousarray(np.concatenate(a)) if a else np.zeros(0))
-    return (cat(vx), cat(vy), np.asarray(ring_off, np.int64), np.asarray(poly_off, np.int64))
+    """Flatten shapely polygons into the kernel's ring arrays, shifted by ``(x0, y0)``.
+
+    Returns ``(vx, vy, ring_off, poly_off)``: vertices without the closing repeat, ring ``r`` is
+    ``ring_off[r]:ring_off[r+1]``, polygon ``p`` owns rings ``poly_off[p]:poly_off[p+1]``.
+    """
+    polys = np.asarray(polygons, dtype=object)
+    n_rings = np.where(shapely.is_empty(polys), 0, shapely.get_num_interior_rings(polys) + 1)
+    poly_off = np.concatenate([[0], np.cumsum(n_rings)]).astype(np.int64)
+    rings = shapely.get_rings(polys)                  # exterior then holes, polygon by polygon
+    xy, ring_index = shapely.get_coordinates(rings, return_index=True)
+    n_pts = np.bincount(ring_index, minlength=len(rings))
+    keep = np.ones(len(xy), bool)
+    keep[np.cumsum(n_pts)[n_pts > 0] - 1] = False     # the closing vertex of every ring
+    ring_off = np.concatenate([[0], np.cumsum(n_pts - (n_pts > 0))]).astype(np.int64)
+    return (np.ascontiguousarray(xy[keep, 0] - x0), np.ascontiguousarray(xy[keep, 1] - y0),
+            ring_off, poly_off)
 
 
 def rasterise_polygons(polygons, x, y, order=None, values=None):

@@ -22,13 +22,14 @@ Every decision about a building is an event that is logged at the end with the f
 the source id and the bid(s) it became (or "dropped"), so the log of the rule answers "what
 happened to this building?". All lengths are metres and areas m^2 in the scenario CRS.
 
+(No ``from __future__`` import here: Snakemake prepends its preamble to rule scripts.)
+
 Command line (beside the Snakemake rule)::
 
     python -m scripts.build_buildings derive FILE... --crs EPSG:6677
         # fit the height relation to buildings with measured heights, print it as config YAML
 """
 
-from __future__ import annotations
 
 import argparse
 import glob
@@ -36,6 +37,7 @@ import logging
 import math
 import os
 import sys
+import time
 from collections import Counter, defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -93,6 +95,7 @@ def read_sources(sources: list[dict]) -> list[Footprints]:
         files = expand_source(path)
         many = len(files) > 1 or os.path.isdir(path)
         fmt = src.get("format") or None
+        n_files = n_fp = 0
         for f in files:
             if is_sidecar(f, files):
                 continue
@@ -102,9 +105,12 @@ def read_sources(sources: list[dict]) -> list[Footprints]:
             fp = read_footprints(f, format=fmt, crs=src.get("crs") or None,
                                  fields=src.get("fields") or None,
                                  footprint=src.get("footprint") or "auto")
-            log.info("%s: %d footprints (%s reader, CRS %s)", f, len(fp),
-                     reader_for(f, fmt).name, fp.crs.to_string())
+            log.log(logging.DEBUG if many else logging.INFO, "%s: %d footprints (%s reader, "
+                    "CRS %s)", f, len(fp), reader_for(f, fmt).name, fp.crs.to_string())
             out.append(fp)
+            n_files, n_fp = n_files + 1, n_fp + len(fp)
+        if many:
+            log.info("%s: %d footprints from %d files", path, n_fp, n_files)
     return out
 
 
@@ -404,7 +410,7 @@ def storeys_from_height(height, model: dict) -> np.ndarray:
 def assign_heights(area, height, storeys, model: dict):
     """Heights, storeys and h_source for buildings of footprint ``area`` (m^2).
 
-    ``height`` (m; NaN = none) counts as measured inside ``measured_range``; ``storeys`` (0 =
+    ``height`` (m; NaN, 0 or negative = none) counts as measured inside ``measured_range``; ``storeys`` (0 =
     unknown) are the source's. Missing storeys come from the relation (from the measured height
     when there is one, else from the area); missing heights from the storeys.
     Returns ``(height, storeys, h_source, out_of_range)``.
@@ -413,7 +419,7 @@ def assign_heights(area, height, storeys, model: dict):
     h = np.asarray(height, dtype=np.float64)
     s = np.asarray(storeys, dtype=np.int64)
     lo, hi = model["measured_range"]
-    has_h = np.isfinite(h)
+    has_h = np.isfinite(h) & (h > 0)  # 0 or negative: the usual "no value" of dBase tables
     measured = has_h & (h >= lo) & (h <= hi)
     out_of_range = has_h & ~measured
     s_out = np.where(s > 0, s, np.where(measured, storeys_from_height(np.where(measured, h, 0),
@@ -663,10 +669,15 @@ def build_buildings(sources: list[dict], crs, domain: dict, cfg: dict):
     """Steps 1-6 without writing: returns ``(layer, journal, report)``."""
     crs = resolve_crs(crs, source="config crs", require_projected=True)
     domain_box(domain)
+    clock = _Clock()
     footprints = read_sources(sources)
     n_read = sum(len(f) for f in footprints)
+    clock("read")
     cand, journal = assemble(footprints, crs, cfg.get("snap_tolerance", 0.001))
+    del footprints
+    clock("assemble")
     cand = repair(cand, journal, cfg.get("invalid", "repair"))
+    clock("repair")
     model = cfg["height_model"]
     full_area = shapely.area(cand.geoms) if len(cand) else np.empty(0)
     h, s, hs, bad = assign_heights(full_area, cand.height, cand.storeys, model)
@@ -674,12 +685,16 @@ def build_buildings(sources: list[dict], crs, domain: dict, cfg: dict):
         journal.add(cand.origin[k], "height_range", f"measured height {cand.height[k]:.2f} m "
                     f"outside {model['measured_range']} m: estimated instead", logging.WARNING)
     cand.height, cand.storeys, cand.h_source = h, s, hs
+    clock("heights")
     bounds = shapely.total_bounds(cand.geoms) if len(cand) else None
     cand = clip_to_domain(cand, domain, journal, cfg["clip"]["mode"])
+    clock("clip")
     cand = split_parts(cand, journal)
     cand = drop_slivers(cand, journal, cfg["min_area"])
+    clock("parts")
     d = cfg["duplicates"]
     cand = remove_duplicates(cand, journal, d["iou"], d["contained"], d["aggregates"])
+    clock("duplicates")
     if len(cand) == 0:
         where = (f"the footprints span x {bounds[0]:.1f}..{bounds[2]:.1f}, "
                  f"y {bounds[1]:.1f}..{bounds[3]:.1f}" if bounds is not None
@@ -692,6 +707,8 @@ def build_buildings(sources: list[dict], crs, domain: dict, cfg: dict):
     for b, o in zip(layer.attrs["bid"].tolist(), cand.origin.tolist()):
         bids[o].append(b)
     journal.emit(bids)
+    clock("layer+log")
+    log.info("seconds per step: %s", ", ".join(f"{k} {v:.2f}" for k, v in clock.steps.items()))
     counts = journal.counts()
     report = {"read": n_read, "written": len(layer),
               "measured": int((layer.attrs["h_source"] == "measured").sum()),
@@ -699,6 +716,19 @@ def build_buildings(sources: list[dict], crs, domain: dict, cfg: dict):
               "outside": journal.n_outside, **counts}
     log.info("summary: %s", ", ".join(f"{k}={v}" for k, v in report.items()))
     return layer, journal, report
+
+
+class _Clock:
+    """Wall time of consecutive steps (s), for the log and the benchmark."""
+
+    def __init__(self):
+        self.t = time.perf_counter()
+        self.steps: dict[str, float] = {}
+
+    def __call__(self, name):
+        now = time.perf_counter()
+        self.steps[name] = now - self.t
+        self.t = now
 
 
 def run(sources, crs, domain, cfg, out, history: str | None = None) -> dict:

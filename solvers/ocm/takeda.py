@@ -10,13 +10,18 @@ Rules implemented (the numbers refer to the branch codes of the state vector):
 1. **Primary curve** (``PRIMARY``). While the spring has never cracked in either direction it is
    elastic both ways (no hysteresis). Beyond the largest excursion of a side (its *peak*, initially
    the cracking point of that side) loading follows the primary curve and moves the peak.
-2. **Unloading** (``UNLOAD``) from a point U = (d_u, F_u) is linear with
-   ``k_u = K_y (d_y / max(d_m, d_y)) ** gamma``, ``K_y = F_y / d_y`` the secant stiffness to yield and
-   ``d_m`` the peak deformation of the side being unloaded (Takeda 1970; before yielding ``d_m`` is
-   taken as ``d_y``, i.e. ``k_u = K_y``, as in Otani 1981, "Hysteresis models of reinforced concrete
-   for earthquake response analysis", J. Fac. Eng. Univ. Tokyo 36(2)). If the deformation turns back
-   before the force reaches zero, the spring reloads along the same line to U and then continues on
-   the branch it was on at U (primary curve, or the reloading line it was following): *inner loop*.
+2. **Unloading** (``UNLOAD``) from a point U = (d_u, F_u) is linear with the stiffness of the side
+   being unloaded, set by that side's peak (d_m, F_m) (Takeda et al. 1970, as summarised by Otani
+   1981, "Hysteresis models of reinforced concrete for earthquake response analysis", J. Fac. Eng.
+   Univ. Tokyo 36(2)): before yielding (d_m <= d_y) the slope of the line from the peak to the
+   cracking point of the opposite side, ``k_u = (F_m + F_c) / (d_m + d_c)``; after yielding
+   ``k_u = K_y (d_y / d_m) ** gamma`` with ``K_y = (F_y + F_c) / (d_y + d_c)``, the slope of the line
+   joining the yield point of one side to the cracking point of the other (both expressions agree at
+   d_m = d_y). ``k_u`` is never below the secant ``F_m / d_m`` of the peak, so that no cycle can
+   dissipate negative energy (a guard that only acts at ductilities beyond ~1000). If the
+   deformation turns back before the force reaches zero, the spring reloads along the same line to
+   U and then continues on the branch it was on at U (primary curve, or the reloading line it was
+   following): *inner loop*.
 3. **Reloading** (``RELOAD``) starts where the unloading line crosses zero force and aims at the
    peak of the opposite side (the cracking point there if that side has not cracked yet:
    *peak-oriented*); on reaching it, loading continues on the primary curve.
@@ -81,12 +86,20 @@ def primary(p, d):
 
 @njit(cache=True)
 def unloading_stiffness(p, s, side):
+    """Unloading stiffness of side ``side`` from its peak (rule 2)."""
     dc, fc, dy, fy, gam = p[0], p[1], p[2], p[3], p[5]
-    dm = s[DPP] if side > 0 else -s[DPN]
-    ky = fy / dy
-    if dm < dy:
-        dm = dy
-    return ky * (dy / dm) ** gam
+    if side > 0:
+        dm, fm = s[DPP], s[FPP]
+    else:
+        dm, fm = -s[DPN], -s[FPN]
+    if dm <= dy:
+        ku = (fm + fc) / (dm + dc)
+    else:
+        ku = (fy + fc) / (dy + dc) * (dy / dm) ** gam
+    sec = fm / dm
+    if ku < sec:
+        ku = sec
+    return ku
 
 
 @njit(cache=True)

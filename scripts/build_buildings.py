@@ -34,7 +34,6 @@ Command line (beside the Snakemake rule)::
 import argparse
 import glob
 import logging
-import math
 import os
 import sys
 import time
@@ -49,7 +48,7 @@ from ccd.crs import resolve_crs, transformer
 from ccd.errors import CCDError
 from ccd.layers import BUILDING_FIELDS
 from ccd.shape import BuildingLayer, write_buildings
-from scripts.building_readers import Footprints, is_sidecar, read_footprints, reader_for
+from scripts.building_readers import Footprints, primary_files, read_footprints, reader_for
 
 log = logging.getLogger("build_buildings")
 
@@ -96,9 +95,7 @@ def read_sources(sources: list[dict]) -> list[Footprints]:
         many = len(files) > 1 or os.path.isdir(path)
         fmt = src.get("format") or None
         n_files = n_fp = 0
-        for f in files:
-            if is_sidecar(f, files):
-                continue
+        for f in primary_files(files):
             if fmt and many and Path(f).suffix.lower() not in reader_for(f, fmt).extensions:
                 log.warning("%s: skipped, not a %s file (source %s)", f, fmt, path)
                 continue

@@ -259,3 +259,24 @@ def test_repair_is_not_needed_for_real_files(test_data):
     out = repair(cand, journal)
     assert len(out) == 17 and all(shapely.is_valid(out.geoms))
     assert not math.isnan(out.height[-1])
+
+
+def test_folder_source_reads_shapefile_once_and_names_unknown_files(tmp_path, caplog):
+    from ccd.shape import write_buildings
+    from scripts.build_buildings import buildings_config, build_buildings, read_sources
+
+    folder = tmp_path / "layer"
+    folder.mkdir()
+    f = write_geojson(tmp_path / "b.geojson", [feature([box(0, 0, 10, 10)], height=6.0)])
+    from test_buildings_helpers import DOMAIN
+    c = buildings_config(sources=[{"path": str(f)}])
+    layer, _, _ = build_buildings(c["sources"], UTM56S, DOMAIN, c)
+    write_buildings(folder / "city.shp", layer)         # .shp + 5 sidecars in the folder
+    fps = read_sources([{"path": str(folder)}])
+    assert len(fps) == 1 and fps[0].path.endswith("city.shp") and fps[0].height[0] == 6.0
+    (folder / "README.txt").write_text("notes")
+    with caplog.at_level("WARNING"):
+        assert len(read_sources([{"path": str(folder), "format": "shapefile"}])) == 1
+    assert "README.txt: skipped, not a shapefile file" in caplog.text
+    with pytest.raises(CCDError, match=r"README\.txt: no building reader"):
+        read_sources([{"path": str(folder)}])

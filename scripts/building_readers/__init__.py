@@ -85,17 +85,28 @@ def reader_for(path, format: str | None = None) -> ReaderSpec:
                    fix=f"name the format of this source (`format:`), one of {known}")
 
 
+def primary_files(files) -> list:
+    """``files`` without the sidecars of other files among them (``a.dbf`` beside ``a.shp``),
+    which their main file's reader opens itself. Order is kept."""
+    present = {(Path(f).parent, Path(f).name.lower()) for f in files}
+    out = []
+    for f in files:
+        p = Path(f)
+        name = p.name.lower()
+        side = False
+        for spec in READERS.values():
+            for ext in spec.sidecars:
+                if name.endswith(ext) and any((p.parent, name[: len(name) - len(ext)] + main)
+                                              in present for main in spec.extensions):
+                    side = True
+        if not side:
+            out.append(f)
+    return out
+
+
 def is_sidecar(path, others) -> bool:
     """True for a file that belongs to another file in ``others`` (``a.dbf`` beside ``a.shp``)."""
-    p = Path(path)
-    stems = {(Path(o).parent, Path(o).stem, Path(o).suffix.lower()) for o in others}
-    for spec in READERS.values():
-        for side in spec.sidecars:
-            if p.name.lower().endswith(side):
-                stem = p.name[: len(p.name) - len(side)]
-                if any((p.parent, stem, ext) in stems for ext in spec.extensions):
-                    return True
-    return False
+    return path not in primary_files(list(others) + [path])
 
 
 def _unset(value) -> bool:

@@ -9,8 +9,22 @@ buildings:
   sources:
     - {path: "data/merewether/houses", format: merewether_csv, crs: "EPSG:32756"}
   min_area: 4.0
+  # Merewether is a suburb of detached houses, almost all single-storey (the ARR Project 15 report
+  # models them as solid blocks); the PLATEAU-derived default relation (Japanese mid-rise stock) would
+  # make 36 of them two-storey. Assumption: one storey of 3.0 m plus 1.5 m of pitched roof.
+  height_model: {storeys_coef: 1.0, storeys_exponent: 0.0, storey_height: 3.0, roof_height: 1.5}
 
 dem:
   sources:
     - {path: "data/merewether/topography1.zip", format: esri_ascii, crs: "EPSG:32756"}
   resolution: 1.0
+
+# Arrows (v) and (vi): the tsunami model. A block of water with its surface at 30 m (12.5-13.5 m deep
+# over the low northern valley, dry on the hills: the study's 12 m block) along the north edge, moving
+# south at 5 m/s into the streets; a wall behind it; 2 m particles so the default runs in minutes.
+tsunami:
+  particle_spacing: 2.0
+  input_region: {box: {xmin: 382251.0, ymin: 6354600.0, xmax: 382570.0, ymax: 6354680.0}}   # to the domain edges
+  water: {level: 30.0}
+  initial_velocity: [0.0, -5.0, 0.0]
+  side_walls: [north]

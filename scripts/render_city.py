@@ -27,10 +27,13 @@ def render_city(buildings_path, elevation_path, out_png, z_exaggeration: float =
     p.add_mesh(terrain, scalars="elevation", cmap="gist_earth", show_scalar_bar=True,
                scalar_bar_args={"title": "ground elevation (m)", "color": "black", "vertical": True,
                                 "position_x": 0.88, "position_y": 0.25})
-    if blds.n_points:
-        p.add_mesh(blds, scalars="value", cmap="Reds", clim=[0, max(1.0, float(np.max(layer.attrs["height"])))],
+    heights = np.asarray(layer.attrs["height"], float)
+    if blds.n_points and np.ptp(heights) > 0.1:
+        p.add_mesh(blds, scalars="value", cmap="Reds", clim=[0.0, float(heights.max())],
                    scalar_bar_args={"title": "building height (m)", "color": "black",
-                                    "position_x": 0.25, "position_y": 0.03})
+                                    "position_x": 0.25, "position_y": 0.03, "title_font_size": 14})
+    elif blds.n_points:  # one height for all: a colour bar would say nothing
+        p.add_mesh(blds, color="firebrick")
     p.add_text(f"City model: {len(layer)} buildings, {ds.attrs['grid_spec'].dx:g} m grid",
                color="black", font_size=12)
     p.camera_position = "iso"

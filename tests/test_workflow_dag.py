@@ -39,3 +39,20 @@ def test_misspelt_config_key_stops_the_workflow(root, tmp_path):
     assert res.returncode != 0
     assert "unknown key 'min_aera'" in res.stderr + res.stdout
     assert "bad.yaml" in res.stderr + res.stdout
+
+
+def test_bad_dem_fails_the_rule_and_leaves_no_partial_output(root, tmp_path):
+    """A broken input stops the workflow with the file named; nothing half-written remains."""
+    broken = tmp_path / "broken.asc"
+    broken.write_text("ncols 3\nnrows 3\nxllcorner 0\nyllcorner 0\ncellsize 1\n1 2 3\n4 5\n")
+    cfg = tmp_path / "cfg.yaml"
+    text = (root / "config" / "config.yaml").read_text()
+    text = text.replace("data/merewether/topography1.zip", str(broken))
+    cfg.write_text(text)
+    out = tmp_path / "out"
+    res = snakemake(root, "--cores", "1", "--directory", str(root), "--configfile", str(cfg),
+                    "--config", f"results_dir={out}", "--", str(out / "merewether/ccd/elevation.nc"))
+    assert res.returncode != 0
+    assert "broken.asc" in res.stdout + res.stderr
+    leftovers = list((out / "merewether").rglob("*")) if (out / "merewether").exists() else []
+    assert not [p for p in leftovers if p.is_file()], leftovers

@@ -324,15 +324,17 @@ def test_merewether_default_config(root, tmp_path):
                         sea_level=dem["sea_level"], nodata=dem["nodata"], history="test")
     ds = read_grid(out, ["elevation", "elevation_filled"])
     e = ds["elevation"].values
-    assert e.shape == (416, 321) and ds.attrs["grid_spec"].dx == 1.0
+    d = cfg["domain"]
+    assert e.shape == (int(d["ymax"] - d["ymin"]) + 1, int(d["xmax"] - d["xmin"]) + 1)
+    assert ds.attrs["grid_spec"].dx == 1.0
     assert np.isfinite(e).all() and ds["elevation"].dtype == np.float32
     (m,) = read_dem(root / "data" / "merewether" / "topography1.zip", format="esri_ascii")
     assert np.nanmin(m.values) - 1e-3 <= e.min() and e.max() <= np.nanmax(m.values) + 1e-3
-    # the domain's west column and south row lie outside the DEM's cell centres (by 0.29 m and 0.93 m),
-    # and the DEM has 73 no-data cells (41 at the north of its west column, 32 at the east of its south
-    # row): vertices whose stencil touches those, and only those, are filled
+    # the default domain lies inside the DEM's cell centres, so only vertices whose bilinear stencil
+    # touches one of the DEM's 73 no-data cells (41 at the north of its west column, 32 at the east of
+    # its south row) are filled
     fl = ds["elevation_filled"].values.astype(bool)
-    assert fl[:, 0].all() and fl[0, :].all() and s["filled"] == fl.sum() < 0.01 * fl.size
+    assert s["filled"] == fl.sum() < 0.01 * fl.size
     X, Y = np.meshgrid(ds["x"].values, ds["y"].values)
     np.testing.assert_array_equal(fl, np.isnan(sample(m, X, Y)[0]))
     assert s["max_fill_distance"] <= 2.0

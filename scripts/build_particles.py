@@ -49,8 +49,6 @@ along a domain side, solid up to ``z_head``) and, plus the same margin again, th
 box. Nothing is trimmed horizontally: water may reach any column.
 """
 
-from __future__ import annotations
-
 import csv
 import logging
 import math

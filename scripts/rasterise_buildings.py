@@ -32,8 +32,6 @@ Outputs (GRID, same grid as the elevation): ``building_id`` (int32, ``bid``, -1 
 ``building_height`` (m, 0 none) and ``surface`` = elevation + building height (m).
 """
 
-from __future__ import annotations
-
 import logging
 
 import numpy as np

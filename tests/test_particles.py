@@ -358,3 +358,25 @@ def test_rule_writes_particle_file_and_counts(tmp_path):
     assert got[("all", "all")] == arrays["x"].size
     assert sum(got[("boundary", p)] for p in ("ground", "wall", "roof", "side_wall")) == got[("boundary", "all")]
     assert "raster" in at["history"] and "build_particles" in at["history"]
+
+
+def test_pictures_render_off_screen(tmp_path):
+    import imageio.v3 as iio
+    from scripts.render_tsunami_setup import render_tsunami_setup
+
+    spec = GridSpec(382250.0, 6354265.0, 1.0, 41, 31)
+    e = np.tile(np.linspace(0, 4, 41), (31, 1)).astype(np.float32)
+    bh = np.zeros_like(e)
+    bh[10:18, 20:30] = 6.0
+    write_grid(tmp_path / "elevation.nc", spec, {"elevation": e}, "EPSG:32756", history="elev")
+    write_grid(tmp_path / "b.nc", spec, {"building_height": bh, "building_id": np.where(bh > 0, 1, -1),
+                                         "surface": e + bh}, "EPSG:32756", history="raster")
+    cfg = {"input_region": {"side": "west", "width": 10.0}, "water": {"height": 5.0}}
+    build_particles(tmp_path / "b.nc", tmp_path / "elevation.nc", tmp_path / "p.nc", tmp_path / "c.csv", cfg)
+    render_tsunami_setup(tmp_path / "elevation.nc", tmp_path / "b.nc", tmp_path / "p.nc",
+                         tmp_path / "domain.png", tmp_path / "particles.png")
+    for name in ("domain.png", "particles.png"):
+        img = iio.imread(tmp_path / name)[..., :3].astype(int)
+        assert img.shape[0] > 500
+        blue = (img[..., 2] > 150) & (img[..., 0] < 120) & (img[..., 1] < 160)
+        assert blue.sum() > 1000, name          # the input tsunami shows in blue

@@ -1,0 +1,75 @@
+# Tsunami stage, CCD -> SPH input. Arrow (v): building SHAPE -> GRID (scanline fill); arrow (vi):
+# GRID -> particles on the lattice vertices. Each runs once per case: `intact` (the city as built)
+# and `damaged` (after the seismic stage's arrow iv writes buildings_damaged.shp).
+
+wildcard_constraints:
+    case="intact|damaged",
+
+TSUNAMI = os.path.join(RESULTS, "tsunami")
+# The cases whose tsunami setup `rule tsunami_setup` builds; add "damaged" once the seismic stage
+# provides buildings_damaged.shp.
+TSUNAMI_CASES = ["intact"]
+
+
+rule rasterise_buildings:
+    """Arrow (v): scanline polygon fill of the footprints onto the elevation grid (cell centre
+    inside, even-odd); GRID layers building_id, building_height and surface."""
+    input:
+        buildings=os.path.join(CCD, "buildings_{case}.shp"),
+        elevation=os.path.join(CCD, "elevation.nc"),
+    output:
+        os.path.join(CCD, "buildings_{case}.nc"),
+    log:
+        os.path.join(LOGS, "rasterise_buildings_{case}.log"),
+    benchmark:
+        os.path.join(BENCH, "rasterise_buildings_{case}.tsv")
+    params:
+        small_footprints=config["tsunami"]["small_footprints"],
+    script:
+        "../../scripts/rasterise_buildings.py"
+
+
+rule build_particles:
+    """Arrow (vi): boundary particles (ground, walls, roofs; dynamic boundary, ceil(2h/dx) layers)
+    and the fluid particles of the input tsunami block; Table 3.1 as CSV."""
+    input:
+        buildings=os.path.join(CCD, "buildings_{case}.nc"),
+        elevation=os.path.join(CCD, "elevation.nc"),
+    output:
+        particles=os.path.join(TSUNAMI, "{case}", "particles.nc"),
+        counts=os.path.join(TSUNAMI, "{case}", "particle_counts.csv"),
+    log:
+        os.path.join(LOGS, "build_particles_{case}.log"),
+    benchmark:
+        os.path.join(BENCH, "build_particles_{case}.tsv")
+    params:
+        # every key but small_footprints (that one reaches the particles through the raster)
+        tsunami={k: v for k, v in config["tsunami"].items() if k != "small_footprints"},
+    script:
+        "../../scripts/build_particles.py"
+
+
+rule render_tsunami_setup:
+    """Fig. 3.5 (the analysis domain with the input tsunami in blue) and the particle model."""
+    input:
+        elevation=os.path.join(CCD, "elevation.nc"),
+        buildings=os.path.join(CCD, "buildings_{case}.nc"),
+        particles=os.path.join(TSUNAMI, "{case}", "particles.nc"),
+    output:
+        domain=os.path.join(FIGURES, "tsunami_domain_{case}.png"),
+        particles=os.path.join(FIGURES, "particle_model_{case}.png"),
+    log:
+        os.path.join(LOGS, "render_tsunami_setup_{case}.log"),
+    params:
+        max_points=400_000,
+    script:
+        "../../scripts/render_tsunami_setup.py"
+
+
+rule tsunami_setup:
+    """The SPH input of every case with its particle counts and pictures."""
+    input:
+        expand(os.path.join(TSUNAMI, "{case}", "particles.nc"), case=TSUNAMI_CASES),
+        expand(os.path.join(TSUNAMI, "{case}", "particle_counts.csv"), case=TSUNAMI_CASES),
+        expand(os.path.join(FIGURES, "tsunami_domain_{case}.png"), case=TSUNAMI_CASES),
+        expand(os.path.join(FIGURES, "particle_model_{case}.png"), case=TSUNAMI_CASES),

@@ -36,6 +36,7 @@ def source_files(sources):
 
 
 include: "workflow/rules/city.smk"
+include: "workflow/rules/tsunami.smk"
 
 
 rule all:

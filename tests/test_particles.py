@@ -287,14 +287,19 @@ def test_l_shaped_and_thick_diagonal_buildings_have_L_layers_behind_every_face()
     e = np.zeros((61, 71))
     ell = Polygon([(8.3, 8.2), (40.6, 8.2), (40.6, 18.4), (18.7, 18.4), (18.7, 45.5), (8.3, 45.5)])
     diag = affinity.rotate(box(35, 32, 65, 40), 45, origin=(50, 36))   # 8 m thick at 45 degrees
-    idx, _ = rasterise_polygons([ell, diag], spec.x, spec.y)
-    bh = np.where(idx == 0, 7.0, np.where(idx == 1, 11.0, 0.0))
+    annex = box(18.7, 25.2, 30.4, 36.6)      # a lower building against the L: a wall between them
+    idx, _ = rasterise_polygons([ell, diag, annex], spec.x, spec.y)
+    bh = np.where(idx == 0, 7.0, np.where(idx == 1, 11.0, np.where(idx == 2, 3.0, 0.0)))
     a, at, c, info = generate_particles(spec, e, bh, settings(
         input_region={"box": {"xmin": 45, "ymin": -1, "xmax": 75, "ymax": 15}}))
     bad, checked = lattice_layers_behind(a, info)
     assert checked > 1000 and bad == 0
     missing, need = kernel_support_covered(a, info)
     assert missing == 0 and need > 0
+    # the L's face towards the annex is a wall from below the annex's roof up to the L's roof
+    b = a["kind"] == 1
+    face = b & (a["x"] == 18.0) & (a["y"] == 30.0)
+    assert set(a["z"][face]) >= set(np.arange(3.0 - L + 1, 7.0 + 1))
     # the interior ground of the thick buildings is not needed and left out
     assert c[("boundary", "ground")] < L * 71 * 61
 

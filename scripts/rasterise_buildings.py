@@ -197,7 +197,11 @@ def rasterise_layer(layer, spec: GridSpec, small_footprints: str = "keep_one_cel
     # Ascending height, then descending bid: the last writer (the tallest, smallest bid) wins.
     order = np.lexsort((-bid, height))
     idx, written = rasterise_polygons(layer.geometries, x, y, order=order)
-    small = np.flatnonzero(written == 0)
+    # No centre inside: either wholly off the grid's cells, or smaller/thinner than a cell.
+    cells = shapely.box(spec.x0 - spec.dx / 2, spec.y0 - spec.dx / 2,
+                        spec.x0 + (spec.nx - 0.5) * spec.dx, spec.y0 + (spec.ny - 0.5) * spec.dx)
+    on_grid = shapely.intersects(np.asarray(layer.geometries, dtype=object), cells)
+    small = np.flatnonzero((written == 0) & on_grid)
     kept = outside = 0
     if small_footprints == "keep_one_cell" and small.size:
         pts = shapely.point_on_surface(np.asarray(layer.geometries, dtype=object)[small])
@@ -219,7 +223,8 @@ def rasterise_layer(layer, spec: GridSpec, small_footprints: str = "keep_one_cel
     present = np.unique(idx[has])
     stats = {"buildings": len(layer), "rasterised": int(present.size),
              "smaller_than_cell": int(small.size), "kept_one_cell": int(kept),
-             "small_outside_grid": int(outside), "cells": int(has.sum()),
+             "small_outside_grid": int(outside), "off_grid": int((~on_grid).sum()),
+             "cells": int(has.sum()),
              "absent": int(len(layer) - present.size)}
     return building_id, building_height, stats
 
@@ -246,9 +251,10 @@ def rasterise_buildings(buildings_path, elevation_path, out_path, small_footprin
                                                           source=str(buildings_path))
     surface = (elevation + building_height).astype(np.float32)
     log.info("%s: %d buildings, %d rasterised on %d cells (%d smaller than a cell: %d kept as one "
-             "cell, policy %s), %d absent from the grid", case, stats["buildings"],
-             stats["rasterised"], stats["cells"], stats["smaller_than_cell"],
-             stats["kept_one_cell"], small_footprints, stats["absent"])
+             "cell, policy %s), %d off the grid, %d absent from the raster (off the grid, dropped "
+             "or under a taller building)", case, stats["buildings"], stats["rasterised"],
+             stats["cells"], stats["smaller_than_cell"], stats["kept_one_cell"], small_footprints,
+             stats["off_grid"], stats["absent"])
     hist = [ds.attrs.get("history", "")] + list(layer.history) + [
         history_line(rule, [str(buildings_path), str(elevation_path)],
                      params or {"small_footprints": small_footprints, "case": case})]

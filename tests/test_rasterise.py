@@ -200,13 +200,15 @@ def test_overlap_taller_wins_and_small_footprint_policy():
     spec = GridSpec(0.0, 0.0, 1.0, 20, 20)
     low, tall = box(2.5, 2.5, 10.5, 10.5), box(6.5, 6.5, 14.5, 14.5)
     tiny = box(16.2, 16.2, 16.7, 16.6)                       # no centre inside
-    layer = _layer([low, tall, tiny], [3.0, 9.0, 4.0], bids=[10, 20, 30])
+    away = box(40, 40, 50, 50)                               # off the grid altogether
+    layer = _layer([low, tall, tiny, away], [3.0, 9.0, 4.0, 5.0], bids=[10, 20, 30, 40])
     bid, h, st = rasterise_layer(layer, spec, "drop")
     assert bid[8, 8] == 20 and h[8, 8] == 9.0 and bid[3, 3] == 10 and h[3, 3] == 3.0
-    assert not np.any(bid == 30) and st["smaller_than_cell"] == 1 and st["absent"] == 1
+    assert not np.any(bid == 30) and st["smaller_than_cell"] == 1 and st["absent"] == 2
+    assert st["off_grid"] == 1
     bid, h, st = rasterise_layer(layer, spec, "keep_one_cell")
     assert np.argwhere(bid == 30).tolist() == [[16, 16]] and h[16, 16] == 4.0
-    assert st["kept_one_cell"] == 1 and st["absent"] == 0
+    assert st["kept_one_cell"] == 1 and st["absent"] == 1 and not np.any(bid == 40)
     # Equal heights: the smaller bid wins.
     bid, _, _ = rasterise_layer(_layer([low, tall], [5.0, 5.0], bids=[7, 3]), spec, "drop")
     assert bid[8, 8] == 3

@@ -1,0 +1,21 @@
+# The SPH run of each case (solvers/sph; the study's Sec. 2.1 and Table 3.1).
+$schema: "https://json-schema.org/draft/2020-12/schema"
+type: object
+properties:
+  sph:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: "settings of the SPH tsunami solver (python -m solvers.sph run)"
+    properties:
+      end_time: {type: number, exclusiveMinimum: 0, default: 20.0, description: "simulated time (s); the study: 50 s"}
+      dt: {type: [number, "null"], exclusiveMinimum: 0, default: null, description: "fixed time step (s), checked against the CFL, viscous and force conditions; null: adaptive (the study: 0.001 s fixed)"}
+      cfl: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.25, description: "CFL number of the adaptive step / the fixed-step check"}
+      frame_interval: {type: number, exclusiveMinimum: 0, default: 1.0, description: "simulated seconds between output frames"}
+      xsph_eps: {type: number, minimum: 0, maximum: 1, default: 0.5, description: "XSPH coefficient epsilon (Monaghan 1989)"}
+      nu: {type: number, minimum: 0, default: 1.0e-6, description: "kinematic viscosity (m^2/s) of the Lo & Shao (2002) term; Table 3.1"}
+      alpha: {type: number, minimum: 0, default: 0.0, description: "Monaghan artificial viscosity; 0 = off, as in the study"}
+      density_diffusion: {enum: [none, molteni, fourtakas], default: none, description: "delta-SPH density diffusion (stabilisation beyond the study); none = as in the study"}
+      delta: {type: number, minimum: 0, default: 0.1, description: "density diffusion coefficient"}
+      checkpoint_minutes: {type: number, exclusiveMinimum: 0, default: 10.0, description: "wall-clock minutes between checkpoints (for --restart)"}
+      threads: {type: integer, minimum: 1, default: 2, description: "numba threads per MPI rank"}

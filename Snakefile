@@ -37,6 +37,8 @@ def source_files(sources):
 
 include: "workflow/rules/city.smk"
 include: "workflow/rules/tsunami.smk"
+include: "workflow/rules/sph.smk"
+include: "workflow/rules/products.smk"
 
 
 rule all:

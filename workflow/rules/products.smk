@@ -1,0 +1,81 @@
+# Products: the SPH results of each case back into the CCD (issue 6, item 3). Method and conventions:
+# the docstrings of scripts/map_inundation.py, scripts/extract_gauges.py, scripts/compare_cases.py.
+
+PRODUCT_CASES = ("intact", "damaged")
+
+
+rule map_inundation:
+    """SPH frames -> CCD GRID max_depth (m), max_speed (m s-1), arrival_time (s; NaN never wet) of one
+    case, and the maximum flow depth and speed in a ring around each building (CSV keyed by bid)."""
+    input:
+        sph=os.path.join(RESULTS, "tsunami", "{case}", "sph"),
+        particles=os.path.join(RESULTS, "tsunami", "{case}", "particles.nc"),
+        elevation=os.path.join(CCD, "elevation.nc"),
+        building_grid=os.path.join(CCD, "buildings_{case}.nc"),
+        buildings=os.path.join(CCD, "buildings_{case}.shp"),
+    output:
+        grid=os.path.join(CCD, "inundation_{case}.nc"),
+        buildings=os.path.join(CCD, "inundation_buildings_{case}.csv"),
+    log:
+        os.path.join(LOGS, "map_inundation_{case}.log"),
+    benchmark:
+        os.path.join(BENCH, "map_inundation_{case}.tsv")
+    wildcard_constraints:
+        case="intact|damaged",
+    params:
+        wet_threshold=config["products"]["wet_threshold"],
+        bin_size=config["products"]["bin_size"],
+        contiguity_gap=config["products"]["contiguity_gap"],
+        arrival_interpolation=config["products"]["arrival_interpolation"],
+        building_ring_width=config["products"]["building_ring_width"],
+    script:
+        "../../scripts/map_inundation.py"
+
+
+rule extract_gauges:
+    """Depth and speed time series at the config's gauge points (CSV and netCDF) of one case."""
+    input:
+        sph=os.path.join(RESULTS, "tsunami", "{case}", "sph"),
+        particles=os.path.join(RESULTS, "tsunami", "{case}", "particles.nc"),
+        elevation=os.path.join(CCD, "elevation.nc"),
+        building_grid=os.path.join(CCD, "buildings_{case}.nc"),
+    output:
+        csv=os.path.join(CCD, "gauges_{case}.csv"),
+        nc=os.path.join(CCD, "gauges_{case}.nc"),
+    log:
+        os.path.join(LOGS, "extract_gauges_{case}.log"),
+    benchmark:
+        os.path.join(BENCH, "extract_gauges_{case}.tsv")
+    wildcard_constraints:
+        case="intact|damaged",
+    params:
+        gauges=config["products"]["gauges"],
+        wet_threshold=config["products"]["wet_threshold"],
+        bin_size=config["products"]["bin_size"],
+        contiguity_gap=config["products"]["contiguity_gap"],
+    script:
+        "../../scripts/extract_gauges.py"
+
+
+rule compare_cases:
+    """Difference layers damaged minus intact of max_depth, max_speed and arrival_time."""
+    input:
+        intact=os.path.join(CCD, "inundation_intact.nc"),
+        damaged=os.path.join(CCD, "inundation_damaged.nc"),
+    output:
+        os.path.join(CCD, "inundation_difference.nc"),
+    log:
+        os.path.join(LOGS, "compare_cases.log"),
+    benchmark:
+        os.path.join(BENCH, "compare_cases.tsv")
+    script:
+        "../../scripts/compare_cases.py"
+
+
+rule products:
+    """Every CCD product of the SPH results: both cases' layers, building tables, gauges, difference."""
+    input:
+        expand(os.path.join(CCD, "inundation_{case}.nc"), case=PRODUCT_CASES),
+        expand(os.path.join(CCD, "inundation_buildings_{case}.csv"), case=PRODUCT_CASES),
+        expand(os.path.join(CCD, "gauges_{case}.{ext}"), case=PRODUCT_CASES, ext=("csv", "nc")),
+        os.path.join(CCD, "inundation_difference.nc"),

@@ -575,7 +575,8 @@ if __name__ == "__main__" and "snakemake" in globals():
     smk = snakemake  # noqa: F821 -- injected by Snakemake
     setup_logging(snakemake_log(smk))
     p = dict(smk.params.items())
-    map_inundation(smk.input.sph, smk.input.particles, smk.input.elevation, smk.input.building_grid,
+    map_inundation(Path(smk.input.frames).parent, smk.input.particles, smk.input.elevation,
+                   smk.input.building_grid,
                    smk.input.buildings, smk.output.grid, smk.output.buildings,
                    Settings.from_params(p), ring_width=p["building_ring_width"],
                    case=smk.wildcards.case, rule=smk.rule, params=p)

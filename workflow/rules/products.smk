@@ -8,7 +8,7 @@ rule map_inundation:
     """SPH frames -> CCD GRID max_depth (m), max_speed (m s-1), arrival_time (s; NaN never wet) of one
     case, and the maximum flow depth and speed in a ring around each building (CSV keyed by bid)."""
     input:
-        sph=os.path.join(RESULTS, "tsunami", "{case}", "sph"),
+        frames=os.path.join(RESULTS, "tsunami", "{case}", "sph", "frames"),
         particles=os.path.join(RESULTS, "tsunami", "{case}", "particles.nc"),
         elevation=os.path.join(CCD, "elevation.nc"),
         building_grid=os.path.join(CCD, "buildings_{case}.nc"),
@@ -35,7 +35,7 @@ rule map_inundation:
 rule extract_gauges:
     """Depth and speed time series at the config's gauge points (CSV and netCDF) of one case."""
     input:
-        sph=os.path.join(RESULTS, "tsunami", "{case}", "sph"),
+        frames=os.path.join(RESULTS, "tsunami", "{case}", "sph", "frames"),
         particles=os.path.join(RESULTS, "tsunami", "{case}", "particles.nc"),
         elevation=os.path.join(CCD, "elevation.nc"),
         building_grid=os.path.join(CCD, "buildings_{case}.nc"),

@@ -1,0 +1,571 @@
+"""Arrow (iii) engineering: an RC moment-frame skeleton for a building known only by its footprint,
+height and number of storeys, designed to the Japanese seismic code, with OCM spring properties.
+
+Units: SI (m, N, Pa, kg) at the interface. The empirical RC formulas below are written, as in their
+sources, with ``Fc``, ``sigma`` in N/mm^2 and lengths in mm; the code converts.
+
+Layout
+------
+* Footprint -> its minimum rotated rectangle ``L_x >= L_y`` (building x axis along the long side,
+  ``angle`` from east, counter-clockwise). Column grid: ``n_x = max(1, round(L_x / s))`` spans of
+  ``L_x / n_x`` (target span ``s`` = 6 m by default), likewise in y; columns at every grid point,
+  beams along both grid directions at every floor.
+* ``n`` storeys of equal height ``h = H / n``; floor ``i`` at ``z = i h``; fixed base.
+* Floor weight ``w`` (N/m^2, default 12 kN/m^2, covering slab, finishes, members and the seismic
+  share of live load) times the *footprint* area at every floor including the roof. The footprint
+  may be smaller than its rectangle (ratio ``rho = A / (L_x L_y)``): tributary loads are scaled
+  by ``rho`` so that the members carry exactly the building's weight.
+* Gravity: half of a panel's load goes to the beams of each direction (two-way slab, even split):
+  a beam carries ``q = rho w t / 2`` (``t`` its tributary width). Column axial force ``N`` = ``rho w``
+  x tributary area x floors above (long-term).
+
+Seismic design (Building Standard Law of Japan, Enforcement Order Art. 88 and MLIT Notification
+No. 1793 (1980))
+--------------------------------------------------------------------------------------------------
+* Design period ``T = 0.02 H`` (RC: ``T = H (0.02 + 0.01 alpha)`` with ``alpha = 0``).
+* ``R_t = 1`` for ``T < T_c``; ``1 - 0.2 (T / T_c - 1)^2`` for ``T_c <= T < 2 T_c``;
+  ``1.6 T_c / T`` beyond (``T_c`` = 0.4 / 0.6 / 0.8 s for soil class I / II / III; default 0.6).
+* ``A_i = 1 + (1 / sqrt(alpha_i) - alpha_i) 2 T / (1 + 3 T)``, ``alpha_i = W_i / W_1`` the weight
+  above storey ``i`` over the total.
+* Storey shear ``Q_i = Z R_t A_i C_0 W_i`` with ``C_0 = 0.2`` (primary design), ``Z = 1``.
+* Checks (primary design, allowable stresses for short-term loading): (1) storey drift angle under
+  ``Q_i`` at most 1/200 (Order Art. 82-2); (2) members: tension steel from ``M_L + M_E`` (beams) or
+  ``M_E`` (columns), shear reinforcement from the short-term allowable shear; (3) the ultimate shear
+  strength exceeds 1.1 times the shear at flexural yielding of the member (the code's condition that
+  members fail in flexure, not shear, for a ductile frame: MLIT Notification No. 594 (2007)).
+* Sizing: columns square, ``D_c >= D_c,min`` and long-term axial ratio ``N / (b D F_c) <= 1/3``;
+  beams ``D_b >= span / 10``, ``b_b = D_b / 2`` (>= 0.3 m, <= ``D_c``); all columns alike and all
+  beams alike in a building. When a check fails both grow by 50 mm. Reinforcement is chosen per
+  storey (columns) and per floor and direction (beams), at least the code minimum.
+
+Member properties (AIJ: "Standard for Structural Calculation of Reinforced Concrete Structures",
+AIJ 2010 (first ed. 1988); "Guidelines for Performance Evaluation of Earthquake Resistant RC
+Buildings", AIJ 2004; BCJ "Technical Standards for Structural Specifications of Buildings", 2015)
+--------------------------------------------------------------------------------------------------
+* Concrete Young's modulus ``E_c = 3.35e4 (gamma / 24)^2 (F_c / 60)^(1/3)`` (N/mm^2, gamma in kN/m^3;
+  AIJ 2010), ``G = E_c / (2 (1 + nu))``, ``nu = 0.2``; shear area ``A / kappa``, ``kappa = 1.2``.
+* Beam stiffness with the slab: ``I = phi b D^3 / 12``, ``phi = 2.0`` (slab both sides) or 1.5
+  (edge beams) -- the usual Japanese practice.
+* Flexural cracking: beams ``M_c = 0.56 sqrt(F_c) Z``; columns ``M_c = 0.56 sqrt(F_c) Z + N D / 6``
+  (``Z = b D^2 / 6``; BCJ 2015 / AIJ).
+* Flexural yield: beams ``M_y = 0.9 a_t sigma_y d``; columns (AIJ/BCJ; ``N_b = 0.4 b D F_c``,
+  ``N_max = b D F_c + a_g sigma_y``, ``N_min = -a_g sigma_y``):
+  ``M_y = 0.8 a_t sigma_y D + 0.5 N D (1 - N / (b D F_c))`` for ``0 <= N <= N_b``;
+  ``(0.8 a_t sigma_y D + 0.12 b D^2 F_c) (N_max - N) / (N_max - N_b)`` for ``N > N_b``;
+  ``0.8 a_t sigma_y D + 0.4 N D`` for ``N < 0``; ``a_g = 3 a_t`` (bars on four faces).
+  ``sigma_y`` here is 1.1 x the nominal yield strength (BCJ: expected strength of SD bars).
+* Yield stiffness reduction (Sugano 1970, as in AIJ 2004): secant stiffness at yield
+  ``K_y = alpha_y K_e`` with ``alpha_y = (0.043 + 1.64 n p_t + 0.043 a / D + 0.33 eta_0) (d / D)^2``,
+  ``n = E_s / E_c``, ``p_t = a_t / (b d)``, ``a / D`` the shear-span ratio (clamped to the formula's
+  range 2-5), ``eta_0 = N / (b D F_c)`` (0 for beams).
+* Shear cracking (BCJ 2015, Arakawa-type cracking formula, mean coefficient 0.085; the design
+  lower bound is 0.065): ``Q_c = 0.085 k_c (F_c + 49) / (M / (Q d) + 1.7) b j`` with
+  ``k_c = 0.72`` (size factor for d >= 400 mm, used for all sections: slightly low for shallower
+  ones), ``1 <= M / (Q d) <= 3``; the favourable effect of column axial compression is neglected.
+  ``Q_c`` is kept below 0.9 ``Q_su`` so that the shear spring stays trilinear.
+* Ultimate shear (Arakawa's formula, AIJ/BCJ SI form; mean coefficient 0.068, 0.053 is the lower
+  bound used in design -- configurable): ``Q_su = {0.068 p_t^0.23 (F_c + 18) / (M / (Q d) + 0.12)
+  + 0.85 sqrt(p_w sigma_wy) + 0.1 s_0} b j`` with ``p_t`` in %, ``1 <= M / (Q d) <= 3``,
+  ``p_w <= 1.2 %``, ``s_0 <= 8`` N/mm^2, ``j = 7 d / 8``.
+* Short-term allowable shear (AIJ 2010): ``Q_A = b j (alpha f_s + 0.5 f_wt (p_w - 0.002))``,
+  ``f_s = 1.5 min(F_c / 30, 0.49 + F_c / 100)``, ``alpha = 4 / (M / (Q d) + 1)`` in [1, 2],
+  ``f_wt = sigma_wy``. Short-term allowable bending: beams ``a_t f_t j`` with ``f_t = sigma_y``
+  (nominal); columns the yield formula above with nominal ``sigma_y`` (an approximation of AIJ's
+  allowable-stress interaction for columns).
+* Minimum reinforcement (AIJ 2010): beams ``p_t >= 0.4 %``; columns ``p_g >= 0.8 %`` (tension side
+  taken as ``p_g / 3``); shear ``p_w >= 0.2 %``. Maxima (ours): ``p_t <= 2.5 %``, ``p_w <= 1.2 %``.
+
+OCM springs (Giberson 1967)
+---------------------------
+Each member is an elastic element (``EI``, ``EA``, ``GA / kappa``) with a rotational spring at each
+end. Under antisymmetric bending (contraflexure at mid-length) the member end stiffness is
+``6 EI / L``; the springs are rigid up to ``M_c`` (the elastic element carries the initial
+stiffness) and reach ``M_y`` at the spring rotation ``theta_y = M_y L / (6 EI) (1 / alpha_y - 1)``
+so that the member's secant at yield is ``alpha_y`` times its elastic stiffness; beyond yield the
+spring stiffness is ``post_yield_ratio x 6 EI / L``. Shear springs: elastic ``GA / (kappa L)``,
+cracking at ``Q_c``, ultimate ``Q_su`` at shear strain ``gamma_u`` (default 0.004). Columns also have
+an axial spring ``EA / L``. The solver condenses these members to storey springs
+(:mod:`solvers.ocm.condense`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field, fields
+
+import numpy as np
+
+from solvers.ocm.frame import solve_frame
+
+G = 9.80665
+MPA = 1.0e6
+
+
+@dataclass
+class DesignConfig:
+    """Design and material parameters (SI). Every field is a config key of ``seismic.model``."""
+
+    floor_weight: float = 12.0e3        # N/m^2
+    span: float = 6.0                   # m, target column spacing
+    concrete_strength: float = 24.0e6   # Pa, F_c
+    concrete_unit_weight: float = 24.0e3  # N/m^3, for E_c
+    steel_yield: float = 345.0e6        # Pa, main bars (SD345), nominal
+    stirrup_yield: float = 295.0e6      # Pa, hoops and stirrups (SD295), nominal
+    steel_strength_factor: float = 1.1  # expected / nominal yield strength for ultimate strengths
+    steel_modulus: float = 2.05e11      # Pa
+    poisson: float = 0.2
+    C0: float = 0.2
+    Z: float = 1.0
+    Tc: float = 0.6                     # s, soil class II
+    drift_limit: float = 1.0 / 200.0
+    column_min: float = 0.55            # m
+    beam_depth_min: float = 0.55        # m
+    beam_width_min: float = 0.35        # m
+    beam_depth_span: float = 0.11
+    size_step: float = 0.05             # m
+    max_size: float = 2.0               # m, largest column before the design is declared failed
+    axial_ratio_max: float = 1.0 / 3.0  # long-term N / (b D F_c)
+    cover: float = 0.06                 # m, concrete face to the centroid of the tension bars
+    slab_factor_interior: float = 2.0
+    slab_factor_edge: float = 1.5
+    pt_min_beam: float = 0.004
+    pg_min_column: float = 0.008
+    pt_max: float = 0.025
+    pw_min: float = 0.002
+    pw_max: float = 0.012
+    shear_margin: float = 1.1
+    shear_design_factor: float = 1.5    # Q_D = Q_L + n Q_E
+    arakawa_coefficient: float = 0.068
+    kappa: float = 1.2                  # shear shape factor (stiffness)
+    post_yield_ratio: float = 0.01      # flexural post-yield / elastic stiffness
+    shear_ultimate_strain: float = 0.004  # rad, shear strain at Q_su
+    shear_post_ratio: float = 0.001     # shear spring stiffness after Q_su / elastic
+    unloading_exponent: float = 0.4     # Takeda gamma
+
+    @classmethod
+    def from_dict(cls, d: dict | None) -> "DesignConfig":
+        d = dict(d or {})
+        names = {f.name for f in fields(cls)}
+        unknown = sorted(set(d) - names)
+        if unknown:
+            raise ValueError(f"unknown design parameters {unknown}; allowed: {sorted(names)}")
+        return cls(**d)
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+    @property
+    def Ec(self) -> float:
+        fc = self.concrete_strength / MPA
+        g = self.concrete_unit_weight / 1e3
+        return 3.35e4 * (g / 24.0) ** 2 * (fc / 60.0) ** (1.0 / 3.0) * MPA
+
+
+# ----------------------------------------------------------------------------------- seismic loads
+def rt_factor(T, Tc):
+    if T < Tc:
+        return 1.0
+    if T < 2 * Tc:
+        return 1.0 - 0.2 * (T / Tc - 1.0) ** 2
+    return 1.6 * Tc / T
+
+
+def ai_distribution(weights_above, T):
+    """``A_i`` for storeys 1..n given the weight above each storey (incl. its floor)."""
+    w = np.asarray(weights_above, float)
+    alpha = w / w[0]
+    return 1.0 + (1.0 / np.sqrt(alpha) - alpha) * 2.0 * T / (1.0 + 3.0 * T)
+
+
+def design_storey_shears(floor_weights, height, cfg: DesignConfig):
+    """(T, Rt, Ai, W_i, Q_i) of the primary design (module docstring)."""
+    fw = np.asarray(floor_weights, float)
+    W = np.cumsum(fw[::-1])[::-1]
+    T = 0.02 * height
+    Rt = rt_factor(T, cfg.Tc)
+    Ai = ai_distribution(W, T)
+    Q = cfg.Z * Rt * Ai * cfg.C0 * W
+    return T, Rt, Ai, W, Q
+
+
+# ------------------------------------------------------------------------------ member formulas
+def cracking_moment(b, D, N, fc):
+    """M_c (N m) for a column with axial force N (N, compression > 0); N = 0 for beams."""
+    Z = b * D * D / 6.0
+    return 0.56 * math.sqrt(fc / MPA) * MPA * Z + N * D / 6.0
+
+
+def beam_yield_moment(at, sy, d):
+    return 0.9 * at * sy * d
+
+
+def column_yield_moment(at, b, D, N, sy, fc):
+    ag = 3.0 * at
+    Nb = 0.4 * b * D * fc
+    Nmax = b * D * fc + ag * sy
+    if N > Nb:
+        return (0.8 * at * sy * D + 0.12 * b * D * D * fc) * max(Nmax - N, 0.0) / (Nmax - Nb)
+    if N >= 0:
+        return 0.8 * at * sy * D + 0.5 * N * D * (1.0 - N / (b * D * fc))
+    return max(0.8 * at * sy * D + 0.4 * N * D, 0.0)
+
+
+def column_at_for_moment(M, b, D, N, sy, fc):
+    """Tension steel area for the column yield formula to reach M (inverse of the formula)."""
+    Nb = 0.4 * b * D * fc
+    if 0 <= N <= Nb:
+        return max(M - 0.5 * N * D * (1.0 - N / (b * D * fc)), 0.0) / (0.8 * sy * D)
+    lo, hi = 0.0, 0.2 * b * D
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if column_yield_moment(mid, b, D, N, sy, fc) < M:
+            lo = mid
+        else:
+            hi = mid
+    return hi
+
+
+def sugano_alpha_y(n_ratio, pt, a_over_D, eta0, d_over_D):
+    aD = min(max(a_over_D, 2.0), 5.0)
+    return (0.043 + 1.64 * n_ratio * pt + 0.043 * aD + 0.33 * max(eta0, 0.0)) * d_over_D ** 2
+
+
+def shear_cracking(b, d, fc, M_Qd, kc=0.72, coef=0.085):
+    j = 7.0 / 8.0 * d
+    r = min(max(M_Qd, 1.0), 3.0)
+    return coef * kc * (fc / MPA + 49.0) / (r + 1.7) * MPA * b * j
+
+
+def arakawa_shear(b, d, pt, pw, fc, swy, M_Qd, N=0.0, D=None, coef=0.068):
+    j = 7.0 / 8.0 * d
+    r = min(max(M_Qd, 1.0), 3.0)
+    s0 = 0.0 if D is None else min(max(N / (b * D), 0.0) / MPA, 8.0)
+    fcn = fc / MPA
+    q = (coef * (100.0 * pt) ** 0.23 * (fcn + 18.0) / (r + 0.12)
+         + 0.85 * math.sqrt(min(pw, 0.012) * swy / MPA) + 0.1 * s0)
+    return q * MPA * b * j
+
+
+def allowable_shear(b, d, pw, fc, swy, M_Qd):
+    j = 7.0 / 8.0 * d
+    fcn = fc / MPA
+    fs = 1.5 * min(fcn / 30.0, 0.49 + fcn / 100.0)
+    alpha = min(max(4.0 / (M_Qd + 1.0), 1.0), 2.0)
+    return b * j * (alpha * fs + 0.5 * swy / MPA * (min(pw, 0.012) - 0.002)) * MPA
+
+
+def _pw_for(target, fn, cfg):
+    """Smallest p_w in [pw_min, pw_max] with fn(p_w) >= target, or None."""
+    if fn(cfg.pw_min) >= target:
+        return cfg.pw_min
+    if fn(cfg.pw_max) < target:
+        return None
+    lo, hi = cfg.pw_min, cfg.pw_max
+    for _ in range(50):
+        mid = 0.5 * (lo + hi)
+        if fn(mid) >= target:
+            hi = mid
+        else:
+            lo = mid
+    return hi
+
+
+def _ceil_step(x, step):
+    return step * math.ceil(x / step - 1e-9)
+
+
+# ---------------------------------------------------------------------------------- the skeleton
+@dataclass
+class Skeleton:
+    """Member-level OCM model of one building (arrays in building axes; see :mod:`model_file`)."""
+
+    bid: int
+    angle: float          # rad, building x axis from east (ccw)
+    centroid: tuple       # (x, y) of the footprint rectangle in the CRS, m
+    lx: float
+    ly: float
+    area: float           # m^2 footprint
+    height: float         # m
+    n: int                # storeys
+    xs: np.ndarray        # (mx,) grid line coordinates along x, from the rectangle centre, m
+    ys: np.ndarray        # (my,)
+    storey: dict          # per storey arrays (n,): h, mass, weight_above, Ai, Q, drift_x, drift_y
+    members: dict         # per member arrays
+    design: dict          # scalars: T_code, Rt, C0, Dc, Db, bb, ok, max ratios, iterations
+
+
+def member_table(xs, ys, n, h):
+    """Index arrays of all nodes and members of the grid: nodes (level, ix, iy); members kind
+    0 = column (bottom node level i-1, top level i), 1 = beam along x, 2 = beam along y."""
+    mx, my = len(xs), len(ys)
+    lv, ix, iy = np.meshgrid(np.arange(n + 1), np.arange(mx), np.arange(my), indexing="ij")
+    node = lambda l, i, j: (l * mx + i) * my + j  # noqa: E731
+    kinds, na, nb, lev, lix, liy = [], [], [], [], [], []
+    for lvl in range(1, n + 1):
+        for i in range(mx):
+            for j in range(my):
+                kinds.append(0); na.append(node(lvl - 1, i, j)); nb.append(node(lvl, i, j))
+                lev.append(lvl); lix.append(i); liy.append(j)
+        for i in range(mx - 1):
+            for j in range(my):
+                kinds.append(1); na.append(node(lvl, i, j)); nb.append(node(lvl, i + 1, j))
+                lev.append(lvl); lix.append(i); liy.append(j)
+        for i in range(mx):
+            for j in range(my - 1):
+                kinds.append(2); na.append(node(lvl, i, j)); nb.append(node(lvl, i, j + 1))
+                lev.append(lvl); lix.append(i); liy.append(j)
+    nodes = dict(level=lv.ravel(), ix=ix.ravel(), iy=iy.ravel(),
+                 x=np.asarray(xs)[ix.ravel()], y=np.asarray(ys)[iy.ravel()], z=lv.ravel() * h)
+    mem = dict(kind=np.array(kinds, np.int8), node_a=np.array(na, np.int32),
+               node_b=np.array(nb, np.int32), level=np.array(lev, np.int16),
+               ix=np.array(lix, np.int16), iy=np.array(liy, np.int16))
+    return nodes, mem
+
+
+def _tributary(coords):
+    """Tributary length of each grid line (half spans on both sides)."""
+    c = np.asarray(coords, float)
+    t = np.zeros_like(c)
+    t[:-1] += 0.5 * np.diff(c)
+    t[1:] += 0.5 * np.diff(c)
+    return t
+
+
+class DesignError(ValueError):
+    pass
+
+
+def design_building(bid, lx, ly, area, height, storeys, cfg: DesignConfig, angle=0.0,
+                    centroid=(0.0, 0.0), source="<building>") -> Skeleton:
+    """Generate and design the skeleton of one building (module docstring)."""
+    where = f"{source}, building bid={bid}"
+    if not (height > 0 and math.isfinite(height)):
+        raise ValueError(f"{where}: height {height} m is not > 0 -- fix: give the building a "
+                         "positive height (or let arrow (i) estimate it)")
+    if int(storeys) < 1:
+        raise ValueError(f"{where}: storeys = {storeys} -- fix: every building needs >= 1 storey")
+    if not (lx > 0 and ly > 0 and area > 0):
+        raise ValueError(f"{where}: degenerate footprint ({lx:.3g} x {ly:.3g} m, area {area} m^2)"
+                         " -- fix: clean the footprint geometry")
+    n = int(storeys)
+    h = height / n
+    if lx < ly:
+        lx, ly = ly, lx
+    nxs = max(1, int(round(lx / cfg.span)))
+    nys = max(1, int(round(ly / cfg.span)))
+    xs = np.linspace(-lx / 2, lx / 2, nxs + 1)
+    ys = np.linspace(-ly / 2, ly / 2, nys + 1)
+    mx, my = xs.size, ys.size
+    rho = min(area / (lx * ly), 1.0)
+    w = cfg.floor_weight
+    floor_w = np.full(n, w * area)
+    T, Rt, Ai, Wabove, Q = design_storey_shears(floor_w, height, cfg)
+    lat = np.append(Q[:-1] - Q[1:], Q[-1])  # floor forces
+    tx, ty = _tributary(xs), _tributary(ys)
+    trib = rho * np.outer(tx, ty)  # (mx, my) m^2 per column
+    floors_above = n - np.arange(n)  # storey i (0-based) carries n - i floors
+    Ncol = w * trib[None] * floors_above[:, None, None]  # (n, mx, my) N
+    fc, E = cfg.concrete_strength, cfg.Ec
+    Gm = E / (2 * (1 + cfg.poisson))
+    sy_nom, sy = cfg.steel_yield, cfg.steel_yield * cfg.steel_strength_factor
+    swy = cfg.stirrup_yield
+    nratio = cfg.steel_modulus / E
+    span_max = max(np.diff(xs).max(), np.diff(ys).max())
+    Dc = _ceil_step(max(cfg.column_min, math.sqrt(Ncol.max() / (cfg.axial_ratio_max * fc))),
+                    cfg.size_step)
+    Db = _ceil_step(max(cfg.beam_depth_min, cfg.beam_depth_span * span_max), cfg.size_step)
+    # slab factor per parallel frame line (edge lines 1.5, interior 2.0)
+    phi_y = np.where((np.arange(my) == 0) | (np.arange(my) == my - 1), cfg.slab_factor_edge,
+                     cfg.slab_factor_interior)  # x-beams on line iy
+    phi_x = np.where((np.arange(mx) == 0) | (np.arange(mx) == mx - 1), cfg.slab_factor_edge,
+                     cfg.slab_factor_interior)  # y-beams on line ix
+    if my == 1:
+        phi_y[:] = cfg.slab_factor_edge
+    zs = np.arange(n + 1) * h
+    iterations = 0
+    while True:
+        iterations += 1
+        if Dc > cfg.max_size + 1e-9:
+            raise DesignError(f"{where}: no section up to {cfg.max_size} m satisfies the design "
+                              f"check ({n} storeys, {lx:.1f} x {ly:.1f} m footprint, H = {height}"
+                              " m) -- fix: check the building's height/storeys, or raise "
+                              "seismic.model.max_size")
+        bb = min(max(cfg.beam_width_min, _ceil_step(0.5 * Db, cfg.size_step)), Dc)
+        d_b, d_c = Db - cfg.cover, Dc - cfg.cover
+        Ic, Ac = Dc ** 4 / 12.0, Dc * Dc
+        Ib, Ab = bb * Db ** 3 / 12.0, bb * Db
+        res = {}
+        ok = True
+        drift = np.zeros((n, 2))
+        for dirn, (lines, par, phi, tperp) in enumerate(((xs, my, phi_y, ty), (ys, mx, phi_x, tx))):
+            m = lines.size
+            col = dict(EI=np.full((n, m), par * E * Ic), EA=np.full((n, m), par * E * Ac),
+                       GAs=np.full((n, m), par * Gm * Ac / cfg.kappa))
+            beam_q = 0.5 * rho * w * tperp  # per parallel line, N/m
+            beam = dict(EI=np.full((n, m - 1), E * Ib * phi.sum()),
+                        GAs=np.full((n, m - 1), par * Gm * Ab / cfg.kappa),
+                        q=np.stack([np.zeros((n, m - 1)),
+                                    np.full((n, m - 1), beam_q.sum())], axis=-1))
+            r = solve_frame(lines, zs, col, beam, np.stack([lat, np.zeros(n)], axis=1))
+            du = np.diff(np.concatenate([[0.0], r.u[:, 0]]))
+            drift[:, dirn] = np.abs(du) / h
+            res[dirn] = (r, phi, par, beam_q)
+        if drift.max() > cfg.drift_limit:
+            Dc += cfg.size_step
+            Db += cfg.size_step
+            continue
+        # ---- reinforcement
+        at_beam = np.zeros((n, 2))
+        pw_beam = np.zeros((n, 2))
+        at_col = np.zeros(n)
+        pw_col = np.zeros(n)
+        ratio = dict(beam_moment=0.0, beam_shear=0.0, column_moment=0.0, column_shear=0.0)
+        MEc = np.zeros((n, mx, my))  # column seismic moment demand per actual column (max of dirs)
+        QEc = np.zeros((n, mx, my))
+        for dirn in range(2):
+            r, phi, par, beam_q = res[dirn]
+            lines = xs if dirn == 0 else ys
+            spans = np.diff(lines)
+            share = phi.max() / phi.sum()  # the stiffest parallel beam takes this share
+            ME = np.abs(r.beam_m[..., 0]) * share          # (n, m-1, 2) seismic
+            MG = np.abs(r.beam_m[..., 1]) * beam_q.max() / beam_q.sum()  # gravity share
+            Md = (ME + MG).max(axis=(1, 2))                 # per floor
+            jb = 7.0 / 8.0 * d_b
+            at = np.maximum(Md / (sy_nom * jb), cfg.pt_min_beam * bb * d_b)
+            at_beam[:, dirn] = at
+            # shear: primary (allowable) and ductility (ultimate >= margin x mechanism shear);
+            # the grid is uniform, so the largest seismic shear of a floor governs its beams
+            L0 = float(spans.min() - Dc)
+            QE = ((np.abs(r.beam_m[..., 0, 0] + r.beam_m[..., 1, 0]) / spans) * share).max(axis=1)
+            QL = beam_q.max() * spans.max() / 2.0
+            MQd = (L0 / 2.0) / d_b
+            for i in range(n):
+                My = beam_yield_moment(at[i], sy, d_b)
+                pt = at[i] / (bb * d_b)
+                p1 = _pw_for(QL + cfg.shear_design_factor * QE[i],
+                             lambda p: allowable_shear(bb, d_b, p, fc, swy, MQd), cfg)
+                p2 = _pw_for(cfg.shear_margin * (QL + 2.0 * My / L0),
+                             lambda p: arakawa_shear(bb, d_b, pt, p, fc, swy, MQd,
+                                                     coef=cfg.arakawa_coefficient), cfg)
+                if p1 is None or p2 is None:
+                    ok = False
+                    break
+                pw_beam[i, dirn] = max(cfg.pw_min, p1, p2)
+                ratio["beam_moment"] = max(ratio["beam_moment"], Md[i] / (at[i] * sy_nom * jb))
+            # column seismic moments, per actual column (the lumped line has `par` columns)
+            cm = np.abs(r.col_m[..., 0]).max(axis=2) / par   # (n, m)
+            cv = np.abs(r.col_v[..., 0]) / par
+            if dirn == 0:
+                MEc = np.maximum(MEc, cm[:, :, None])
+                QEc = np.maximum(QEc, cv[:, :, None])
+            else:
+                MEc = np.maximum(MEc, cm[:, None, :])
+                QEc = np.maximum(QEc, cv[:, None, :])
+        if not ok or at_beam.max() > cfg.pt_max * bb * d_b:
+            Dc += cfg.size_step
+            Db += cfg.size_step
+            continue
+        h0 = h - Db
+        MQd_c = (h0 / 2.0) / d_c
+        for i in range(n):
+            # columns of a storey differ only by their axial force (tributary area): one group each
+            Ns, inv = np.unique(np.round(Ncol[i].ravel(), 3), return_inverse=True)
+            ME_g = np.zeros(Ns.size)
+            QE_g = np.zeros(Ns.size)
+            np.maximum.at(ME_g, inv, MEc[i].ravel())
+            np.maximum.at(QE_g, inv, QEc[i].ravel())
+            need = max(column_at_for_moment(ME_g[g], Dc, Dc, Ns[g], sy_nom, fc)
+                       for g in range(Ns.size))
+            at_col[i] = max(need, cfg.pg_min_column / 3.0 * Dc * Dc)
+            pt = at_col[i] / (Dc * d_c)
+            pw_i = cfg.pw_min
+            for g in range(Ns.size):
+                N = Ns[g]
+                My = column_yield_moment(at_col[i], Dc, Dc, N, sy, fc)
+                p1 = _pw_for(cfg.shear_design_factor * QE_g[g],
+                             lambda p: allowable_shear(Dc, d_c, p, fc, swy, MQd_c), cfg)
+                p2 = _pw_for(cfg.shear_margin * 2.0 * My / h0,
+                             lambda p: arakawa_shear(Dc, d_c, pt, p, fc, swy, MQd_c, N, Dc,
+                                                     cfg.arakawa_coefficient), cfg)
+                if p1 is None or p2 is None:
+                    ok = False
+                    break
+                pw_i = max(pw_i, p1, p2)
+                Ma = column_yield_moment(at_col[i], Dc, Dc, N, sy_nom, fc)
+                ratio["column_moment"] = max(ratio["column_moment"], ME_g[g] / Ma)
+            if not ok:
+                break
+            pw_col[i] = pw_i
+        if not ok or at_col.max() > cfg.pt_max * Dc * d_c:
+            Dc += cfg.size_step
+            Db += cfg.size_step
+            continue
+        break
+    nodes, mem = member_table(xs, ys, n, h)
+    props = _member_properties(mem, n, xs, ys, h, Dc, Db, bb, at_col, pw_col, at_beam, pw_beam,
+                               Ncol, phi_x, phi_y, cfg)
+    mem.update(props)
+    mass = floor_w / G
+    storey = dict(h=np.full(n, h), mass=mass, weight_above=Wabove, Ai=Ai, Q=Q,
+                  drift_x=drift[:, 0], drift_y=drift[:, 1])
+    design = dict(T_code=T, Rt=Rt, C0=cfg.C0, Z=cfg.Z, Dc=Dc, Db=Db, bb=bb,
+                  drift_ratio=float(drift.max() / cfg.drift_limit),
+                  beam_moment_ratio=ratio["beam_moment"], column_moment_ratio=ratio["column_moment"],
+                  iterations=iterations, ok=True, nx_spans=nxs, ny_spans=nys, rho=rho)
+    sk = Skeleton(int(bid), float(angle), tuple(map(float, centroid)), float(lx), float(ly),
+                  float(area), float(height), n, xs, ys, storey, mem, design)
+    sk.nodes = nodes
+    return sk
+
+
+def _member_properties(mem, n, xs, ys, h, Dc, Db, bb, at_col, pw_col, at_beam, pw_beam, Ncol,
+                       phi_x, phi_y, cfg):
+    """Section, strength and spring properties of every member (module docstring)."""
+    nm = mem["kind"].size
+    fc, E = cfg.concrete_strength, cfg.Ec
+    Gm = E / (2 * (1 + cfg.poisson))
+    sy, swy = cfg.steel_yield * cfg.steel_strength_factor, cfg.stirrup_yield
+    nratio = cfg.steel_modulus / E
+    out = {k: np.zeros(nm) for k in ("b", "D", "L", "E", "G", "I", "A", "N", "at", "pt", "pw",
+                                     "Mc", "My", "alpha_y", "theta_y", "k_post", "Qc", "Qsu",
+                                     "ks", "gamma_u", "ka", "a_over_D")}
+    for e in range(nm):
+        k, lvl, i, j = int(mem["kind"][e]), int(mem["level"][e]), int(mem["ix"][e]), int(mem["iy"][e])
+        s = lvl - 1
+        if k == 0:
+            b, D, L, N = Dc, Dc, h, Ncol[s, i, j]
+            at, pw, phi = at_col[s], pw_col[s], 1.0
+            L0 = h - Db
+        else:
+            b, D, N = bb, Db, 0.0
+            L = (xs[i + 1] - xs[i]) if k == 1 else (ys[j + 1] - ys[j])
+            at, pw = at_beam[s, k - 1], pw_beam[s, k - 1]
+            phi = phi_y[j] if k == 1 else phi_x[i]
+            L0 = L - Dc
+        d = D - cfg.cover
+        I = phi * b * D ** 3 / 12.0
+        A = b * D
+        pt = at / (b * d)
+        aD = (L0 / 2.0) / D
+        if k == 0:
+            Mc = cracking_moment(b, D, N, fc)
+            My = column_yield_moment(at, b, D, N, sy, fc)
+            eta = N / (b * D * fc)
+            Qsu = arakawa_shear(b, d, pt, pw, fc, swy, (L0 / 2) / d, N, D, cfg.arakawa_coefficient)
+        else:
+            Mc = cracking_moment(b, D, 0.0, fc)
+            My = beam_yield_moment(at, sy, d)
+            eta = 0.0
+            Qsu = arakawa_shear(b, d, pt, pw, fc, swy, (L0 / 2) / d, coef=cfg.arakawa_coefficient)
+        ay = sugano_alpha_y(nratio, pt, aD, eta, d / D)
+        if Mc >= My:  # very light reinforcement: crack and yield together (keep a trilinear)
+            Mc = 0.9 * My
+        Qc = min(shear_cracking(b, d, fc, (L0 / 2) / d), 0.9 * Qsu)
+        vals = dict(b=b, D=D, L=L, E=E, G=Gm, I=I, A=A, N=N, at=at, pt=pt, pw=pw, Mc=Mc, My=My,
+                    alpha_y=ay, theta_y=My * L / (6 * E * I) * (1.0 / ay - 1.0),
+                    k_post=cfg.post_yield_ratio * 6 * E * I / L, Qc=Qc,
+                    Qsu=Qsu, ks=Gm * A / (cfg.kappa * L), gamma_u=cfg.shear_ultimate_strain,
+                    ka=E * A / L if k == 0 else 0.0, a_over_D=aD)
+        for key, v in vals.items():
+            out[key][e] = v
+    return out

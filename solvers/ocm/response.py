@@ -1,0 +1,122 @@
+"""The SRA response file (netCDF4), written by ``python -m solvers.ocm run``.
+
+=========== ==================== =========================================================
+dimension   variable             meaning (units)
+=========== ==================== =========================================================
+building    bid                  building id (same order as the model file)
+            drift_max            max over time and storeys of the inter-storey drift angle
+                                 ``|(du_x, du_y)| / h`` (vector, rad)
+            drift_max_x/_y       the same per building axis (rad)
+            roof_drift_max       max over time of ``|u_roof| / H`` (vector, rad): the study's
+                                 ``r = max|u| / h``; roof_drift_max_x/_y per axis
+            t_peak               time of roof_drift_max (s)
+            height, storeys      building height (m), storeys
+            angle, centroid_x/y  building axes and position (rad, m) for plots
+            T1_x, T1_y           first elastic periods of the condensed model (s)
+            failures             record steps whose Newton iterations did not converge even
+                                 with 2**max_level sub-steps (accepted, counted)
+            floor_start/count    rows of the building's floors in the ``floor`` dimension
+floor       floor_level          1..n (floor i is the top of storey i); floor_z (m)
+            storey_drift_max     max vector drift angle of the storey below the floor (rad)
+            storey_drift_max_x/y per building axis
+            disp_peak            (floor, direction) floor displacement at t_peak, CRS axes (m)
+            residual             (floor, direction) displacement at the end, CRS axes (m)
+            disp                 (floor, direction, time) floor displacement relative to the
+                                 ground in CRS axes east/north (m, float32), every ``output_dt``
+time        time                 s (the record time; decimation: every k-th record step)
+=========== ==================== =========================================================
+
+Global attributes: ``motion`` (files, format, PGA, scale factor, baseline), ``solver_options``
+(JSON), ``reduction`` (one line on the condensation), ``history``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import uuid
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+BUILDING_OUT = {
+    "drift_max": ("rad", "max inter-storey drift angle (vector)"),
+    "drift_max_x": ("rad", "max inter-storey drift angle along building x"),
+    "drift_max_y": ("rad", "max inter-storey drift angle along building y"),
+    "roof_drift_max": ("rad", "max roof drift angle |u_roof| / H (vector)"),
+    "roof_drift_max_x": ("rad", "max roof drift angle along building x"),
+    "roof_drift_max_y": ("rad", "max roof drift angle along building y"),
+    "t_peak": ("s", "time of roof_drift_max"), "height": ("m", "building height"),
+    "storeys": ("1", "storeys"), "angle": ("rad", "building x axis from east, ccw"),
+    "centroid_x": ("m", "footprint rectangle centre, easting"),
+    "centroid_y": ("m", "footprint rectangle centre, northing"),
+    "T1_x": ("s", "first period along x"), "T1_y": ("s", "first period along y"),
+    "failures": ("1", "record steps accepted without convergence"),
+    "solver_steps": ("1", "solver steps taken (incl. sub-steps)"),
+}
+
+
+def write_response(path, out: dict, attrs: dict) -> Path:
+    """Write the gathered result ``out`` (keys of the module table) atomically."""
+    path = Path(path)
+    nb = out["bid"].size
+    data = {"bid": (("building",), out["bid"].astype(np.int64), {"units": "1",
+                                                                 "long_name": "building id"})}
+    for k, (u, ln) in BUILDING_OUT.items():
+        data[k] = (("building",), np.asarray(out[k]), {"units": u, "long_name": ln})
+    cnt = np.asarray(out["storeys"], np.int64)
+    data["floor_start"] = (("building",), np.concatenate([[0], np.cumsum(cnt)[:-1]]),
+                           {"units": "1", "sample_dimension": "floor",
+                            "long_name": "first floor row of the building"})
+    data["floor_count"] = (("building",), cnt, {"units": "1", "sample_dimension": "floor",
+                                                "long_name": "floor rows of the building"})
+    fl = {"floor_level": ("1", "floor index (1 = first floor above ground)"),
+          "floor_z": ("m", "floor height above the ground"),
+          "storey_drift_max": ("rad", "max drift angle of the storey below (vector)"),
+          "storey_drift_max_x": ("rad", "max drift angle of the storey below, building x"),
+          "storey_drift_max_y": ("rad", "max drift angle of the storey below, building y")}
+    for k, (u, ln) in fl.items():
+        data[k] = (("floor",), np.asarray(out[k]), {"units": u, "long_name": ln})
+    data["disp_peak"] = (("floor", "direction"), out["disp_peak"],
+                         {"units": "m", "long_name": "floor displacement at t_peak (CRS axes)"})
+    data["residual"] = (("floor", "direction"), out["residual"],
+                        {"units": "m", "long_name": "floor displacement at the end (CRS axes)"})
+    data["disp"] = (("floor", "direction", "time"), out["disp"].astype(np.float32),
+                    {"units": "m", "long_name": "floor displacement relative to the ground, "
+                     "CRS axes"})
+    ds = xr.Dataset(data, coords={"time": ("time", out["time"], {"units": "s"}),
+                                  "direction": ("direction", ["east", "north"])},
+                    attrs={"title": "OCM seismic response of buildings (tsunamicity)",
+                           "n_buildings": nb, **attrs})
+    enc = {k: {"zlib": True, "complevel": 3} for k in data}
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.stem}_tmp{uuid.uuid4().hex[:8]}{path.suffix}")
+    try:
+        ds.to_netcdf(tmp, format="NETCDF4", encoding=enc)
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return path
+
+
+def read_response(path) -> xr.Dataset:
+    """Open and validate a response file (loaded into memory)."""
+    path = Path(path)
+    if not path.exists():
+        raise ValueError(f"{path}: response file does not exist -- fix: run run_sra first")
+    try:
+        with xr.open_dataset(path, engine="netcdf4") as ds:
+            ds = ds.load()
+    except Exception as exc:
+        raise ValueError(f"{path}: cannot open as netCDF ({exc})") from exc
+    missing = [k for k in ("bid", "drift_max", "roof_drift_max", "floor_start", "disp")
+               if k not in ds.variables]
+    if missing:
+        raise ValueError(f"{path}: variables {missing} are missing -- fix: re-run run_sra")
+    return ds
+
+
+def options_json(opt) -> str:
+    return json.dumps({k: getattr(opt, k) for k in opt.__dataclass_fields__}, sort_keys=True)

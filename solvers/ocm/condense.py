@@ -19,7 +19,8 @@ shear-type model" of Japanese design practice, derived here from the members:
    Japanese code's method for the storey ultimate strength): at every joint the sum of the beams'
    yield moments is shared among the column ends above and below in proportion to their elastic
    moments; a column end carries the smaller of that share and its own yield moment (base: its
-   yield moment). ``Q_y,i = sum_j (M_top + M_bot) / h``, each line capped at its columns' ``Q_su``.
+   yield moment). ``Q_y,i = sum_j (M_top + M_bot) / L_f`` (moments at the ends of the flexible
+   part, ``L_f`` its length), each line capped at its columns' ``Q_su``.
 5. **Yield-secant stiffness** ``K_y,i``: the same static analysis with every member end spring at its
    secant flexibility at yield (``theta_y / M_y``, i.e. every member at Sugano's ``alpha_y``
    times its elastic stiffness); ``K_y,i = Q_i / delta_i``.
@@ -58,23 +59,28 @@ def lumped_frame(mem, n, xs, ys, h, direction, springs="rigid", column_shear=Fal
     c = mem["kind"] == COLUMN
     b = mem["kind"] == bkind
     EI = mem["E"] * mem["I"]
-    out_c = {k: np.zeros((n, m)) for k in ("EI", "EA", "GAs", "Mc", "My", "Qsu", "aEI")}
-    out_b = {k: np.zeros((n, m - 1)) for k in ("EI", "GAs", "My", "aEI")}
+    out_c = {k: np.zeros((n, m)) for k in ("EI", "EA", "GAs", "Mc", "My", "Qsu", "aEI", "ra", "rb")}
+    out_b = {k: np.zeros((n, m - 1)) for k in ("EI", "GAs", "My", "aEI", "ra", "rb")}
     ci, cj = s[c], line_key[c].astype(int)
+    Lf = mem["L"] - mem["ra"] - mem["rb"]
     for key, val in (("EI", EI[c]), ("EA", mem["ka"][c] * mem["L"][c]),
-                     ("GAs", mem["ks"][c] * mem["L"][c]), ("Mc", mem["Mc"][c]), ("My", mem["My"][c]),
+                     ("GAs", mem["ks"][c] * Lf[c]), ("Mc", mem["Mc"][c]), ("My", mem["My"][c]),
                      ("Qsu", mem["Qsu"][c]), ("aEI", mem["alpha_y"][c] * EI[c])):
         np.add.at(out_c[key], (ci, cj), val)
+    for key in ("ra", "rb"):  # equal within a lumped group
+        np.maximum.at(out_c[key], (ci, cj), mem[key][c])
+        np.maximum.at(out_b[key], (s[b], line_key[b].astype(int)), mem[key][b])
     bi, bj = s[b], line_key[b].astype(int)
-    for key, val in (("EI", EI[b]), ("GAs", mem["ks"][b] * mem["L"][b]), ("My", mem["My"][b]),
+    for key, val in (("EI", EI[b]), ("GAs", mem["ks"][b] * Lf[b]), ("My", mem["My"][b]),
                      ("aEI", mem["alpha_y"][b] * EI[b])):
         np.add.at(out_b[key], (bi, bj), val)
-    col = dict(EI=out_c["EI"], EA=out_c["EA"],
+    col = dict(EI=out_c["EI"], EA=out_c["EA"], ra=out_c["ra"], rb=out_c["rb"],
                GAs=out_c["GAs"] if column_shear else np.full((n, m), np.inf))
-    beam = dict(EI=out_b["EI"], GAs=out_b["GAs"])
+    beam = dict(EI=out_b["EI"], GAs=out_b["GAs"], ra=out_b["ra"], rb=out_b["rb"])
+    out_c["Lf"] = h - out_c["ra"] - out_c["rb"]
     if springs == "secant":
-        Lc = h
-        Lb = np.diff(np.asarray(lines, float))[None, :]
+        Lc = out_c["Lf"]
+        Lb = np.diff(np.asarray(lines, float))[None, :] - out_b["ra"] - out_b["rb"]
         ac = out_c["aEI"] / out_c["EI"]
         ab = out_b["aEI"] / out_b["EI"]
         col["fa"] = col["fb"] = Lc / (6 * out_c["EI"]) * (1 / ac - 1)
@@ -82,11 +88,12 @@ def lumped_frame(mem, n, xs, ys, h, direction, springs="rigid", column_shear=Fal
     return col, beam, out_c, out_b
 
 
-def nodal_distribution(col_m, col_my, beam_my, col_qsu, h):
+def nodal_distribution(col_m, col_my, beam_my, col_qsu, lf):
     """Storey yield shears (n,) by the nodal moment distribution method (module docstring, 4).
 
     ``col_m`` (n, m, 2) elastic column end moments (bottom, top); ``col_my`` (n, m); ``beam_my``
-    (n, m-1) yield moments of the lumped beams at each floor; ``col_qsu`` (n, m).
+    (n, m-1) yield moments of the lumped beams at each floor; ``col_qsu`` (n, m); ``lf`` (n, m)
+    flexible lengths of the columns (the moments are at the ends of the flexible part).
     """
     n, m = col_my.shape
     Mb = np.abs(col_m[..., 0])
@@ -105,7 +112,7 @@ def nodal_distribution(col_m, col_my, beam_my, col_qsu, h):
         top[lev - 1] = np.minimum(col_my[lev - 1], sum_b * below / tot)
         if lev < n:
             bot[lev] = np.minimum(col_my[lev], sum_b * above / tot)
-    v = np.minimum((top + bot) / h, col_qsu)
+    v = np.minimum((top + bot) / lf, col_qsu)
     return v.sum(axis=1)
 
 
@@ -140,7 +147,7 @@ def condense_building(sk, cfg) -> dict:
         cm = r.col_m[..., 0]
         lam = np.min(cprop["Mc"][..., None] / np.maximum(np.abs(cm), 1e-30), axis=2)
         Qc = (lam * np.abs(r.col_v[..., 0])).sum(axis=1)
-        Qy = nodal_distribution(cm, cprop["My"], bprop["My"], cprop["Qsu"], h)
+        Qy = nodal_distribution(cm, cprop["My"], bprop["My"], cprop["Qsu"], cprop["Lf"])
         col2, beam2, _, _ = lumped_frame(mem, n, sk.xs, sk.ys, h, d, "secant")
         r2 = solve_frame(lines, zs, col2, beam2, lat)
         delta2 = np.diff(np.concatenate([[0.0], r2.u[:, 0]]))

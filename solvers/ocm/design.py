@@ -77,12 +77,15 @@ Buildings", AIJ 2004; BCJ "Technical Standards for Structural Specifications of 
 
 OCM springs (Giberson 1967)
 ---------------------------
-Each member is an elastic element (``EI``, ``EA``, ``GA / kappa``) with a rotational spring at each
-end. Under antisymmetric bending (contraflexure at mid-length) the member end stiffness is
-``6 EI / L``; the springs are rigid up to ``M_c`` (the elastic element carries the initial
-stiffness) and reach ``M_y`` at the spring rotation ``theta_y = M_y L / (6 EI) (1 / alpha_y - 1)``
-so that the member's secant at yield is ``alpha_y`` times its elastic stiffness; beyond yield the
-spring stiffness is ``post_yield_ratio x 6 EI / L``. Shear springs: elastic ``GA / (kappa L)``,
+Each member is an elastic element (``EI``, ``EA``, ``GA / kappa``) of flexible length ``L_f`` with a
+rotational spring at each end, between rigid joint zones ``r_a, r_b`` (beams ``D_c / 2 - D_b / 4``,
+columns ``D_b / 2 - D_c / 4`` at floors, 0 at the base: the member face less a quarter of the depth
+of the member framing in, the usual Japanese modelling of beam-column joints). Under antisymmetric
+bending (contraflexure at mid-length) the member end stiffness is ``6 EI / L_f``; the springs are
+rigid up to ``M_c`` (the elastic element carries the initial stiffness) and reach ``M_y`` at the
+spring rotation ``theta_y = M_y L_f / (6 EI) (1 / alpha_y - 1)`` so that the member's secant at
+yield is ``alpha_y`` times its elastic stiffness; beyond yield the spring stiffness is
+``post_yield_ratio x 6 EI / L_f``. Shear springs: elastic ``GA / (kappa L_f)``,
 cracking at ``Q_c``, ultimate ``Q_su`` at shear strain ``gamma_u`` (default 0.004). Columns also have
 an axial spring ``EA / L``. The solver condenses these members to storey springs
 (:mod:`solvers.ocm.condense`).
@@ -394,16 +397,24 @@ def design_building(bid, lx, ly, area, height, storeys, cfg: DesignConfig, angle
         d_b, d_c = Db - cfg.cover, Dc - cfg.cover
         Ic, Ac = Dc ** 4 / 12.0, Dc * Dc
         Ib, Ab = bb * Db ** 3 / 12.0, bb * Db
+        # rigid joint zones: member face less a quarter of the depth of the member framing in
+        rz_b = max(0.0, Dc / 2 - Db / 4)            # beams, both ends
+        rz = max(0.0, Db / 2 - Dc / 4)              # columns, at floors (not at the base)
+        rz_cb = np.full((n, 1), rz) * 1.0
+        rz_cb[0] = 0.0
+        rz_ct = np.full((n, 1), rz)
         res = {}
         ok = True
         drift = np.zeros((n, 2))
         for dirn, (lines, par, phi, tperp) in enumerate(((xs, my, phi_y, ty), (ys, mx, phi_x, tx))):
             m = lines.size
             col = dict(EI=np.full((n, m), par * E * Ic), EA=np.full((n, m), par * E * Ac),
-                       GAs=np.full((n, m), par * Gm * Ac / cfg.kappa))
+                       GAs=np.full((n, m), par * Gm * Ac / cfg.kappa), ra=np.broadcast_to(rz_cb, (n, m)).copy(),
+                       rb=np.broadcast_to(rz_ct, (n, m)).copy())
             beam_q = 0.5 * rho * w * tperp  # per parallel line, N/m
             beam = dict(EI=np.full((n, m - 1), E * Ib * phi.sum()),
                         GAs=np.full((n, m - 1), par * Gm * Ab / cfg.kappa),
+                        ra=np.full((n, m - 1), rz_b), rb=np.full((n, m - 1), rz_b),
                         q=np.stack([np.zeros((n, m - 1)),
                                     np.full((n, m - 1), beam_q.sum())], axis=-1))
             r = solve_frame(lines, zs, col, beam, np.stack([lat, np.zeros(n)], axis=1))
@@ -435,8 +446,9 @@ def design_building(bid, lx, ly, area, height, storeys, cfg: DesignConfig, angle
             at_beam[:, dirn] = at
             # shear: primary (allowable) and ductility (ultimate >= margin x mechanism shear);
             # the grid is uniform, so the largest seismic shear of a floor governs its beams
-            L0 = float(spans.min() - Dc)
-            QE = ((np.abs(r.beam_m[..., 0, 0] + r.beam_m[..., 1, 0]) / spans) * share).max(axis=1)
+            L0 = float(spans.min() - Dc)        # clear span (shear span ratio)
+            Lf = float(spans.min() - 2 * rz_b)  # flexible length (moments at its ends)
+            QE = ((np.abs(r.beam_m[..., 0, 0] + r.beam_m[..., 1, 0]) / Lf) * share).max(axis=1)
             QL = beam_q.max() * spans.max() / 2.0
             MQd = (L0 / 2.0) / d_b
             for i in range(n):
@@ -444,7 +456,7 @@ def design_building(bid, lx, ly, area, height, storeys, cfg: DesignConfig, angle
                 pt = at[i] / (bb * d_b)
                 p1 = _pw_for(QL + cfg.shear_design_factor * QE[i],
                              lambda p: allowable_shear(bb, d_b, p, fc, swy, MQd), cfg)
-                p2 = _pw_for(cfg.shear_margin * (QL + 2.0 * My / L0),
+                p2 = _pw_for(cfg.shear_margin * (QL + 2.0 * My / Lf),
                              lambda p: arakawa_shear(bb, d_b, pt, p, fc, swy, MQd,
                                                      coef=cfg.arakawa_coefficient), cfg)
                 if p1 is None or p2 is None:
@@ -465,7 +477,8 @@ def design_building(bid, lx, ly, area, height, storeys, cfg: DesignConfig, angle
             Dc += cfg.size_step
             Db += cfg.size_step
             continue
-        h0 = h - Db
+        h0 = h - Db                 # clear height (shear span ratio)
+        hf = h - 2 * rz             # flexible length above the first storey (moments at its ends)
         MQd_c = (h0 / 2.0) / d_c
         for i in range(n):
             # columns of a storey differ only by their axial force (tributary area): one group each
@@ -484,7 +497,7 @@ def design_building(bid, lx, ly, area, height, storeys, cfg: DesignConfig, angle
                 My = column_yield_moment(at_col[i], Dc, Dc, N, sy, fc)
                 p1 = _pw_for(cfg.shear_design_factor * QE_g[g],
                              lambda p: allowable_shear(Dc, d_c, p, fc, swy, MQd_c), cfg)
-                p2 = _pw_for(cfg.shear_margin * 2.0 * My / h0,
+                p2 = _pw_for(cfg.shear_margin * 2.0 * My / (hf if i > 0 else h - rz),
                              lambda p: arakawa_shear(Dc, d_c, pt, p, fc, swy, MQd_c, N, Dc,
                                                      cfg.arakawa_coefficient), cfg)
                 if p1 is None or p2 is None:
@@ -526,7 +539,10 @@ def _member_properties(mem, n, xs, ys, h, Dc, Db, bb, at_col, pw_col, at_beam, p
     Gm = E / (2 * (1 + cfg.poisson))
     sy, swy = cfg.steel_yield * cfg.steel_strength_factor, cfg.stirrup_yield
     nratio = cfg.steel_modulus / E
-    out = {k: np.zeros(nm) for k in ("b", "D", "L", "E", "G", "I", "A", "N", "at", "pt", "pw",
+    rz_b = max(0.0, Dc / 2 - Db / 4)
+    rz_c = max(0.0, Db / 2 - Dc / 4)
+    out = {k: np.zeros(nm) for k in ("b", "D", "L", "ra", "rb", "E", "G", "I", "A", "N", "at", "pt",
+                                     "pw",
                                      "Mc", "My", "alpha_y", "theta_y", "k_post", "Qc", "Qsu",
                                      "ks", "gamma_u", "ka", "a_over_D")}
     for e in range(nm):
@@ -536,12 +552,14 @@ def _member_properties(mem, n, xs, ys, h, Dc, Db, bb, at_col, pw_col, at_beam, p
             b, D, L, N = Dc, Dc, h, Ncol[s, i, j]
             at, pw, phi = at_col[s], pw_col[s], 1.0
             L0 = h - Db
+            ra, rb = (0.0 if lvl == 1 else rz_c), rz_c
         else:
             b, D, N = bb, Db, 0.0
             L = (xs[i + 1] - xs[i]) if k == 1 else (ys[j + 1] - ys[j])
             at, pw = at_beam[s, k - 1], pw_beam[s, k - 1]
             phi = phi_y[j] if k == 1 else phi_x[i]
             L0 = L - Dc
+            ra = rb = rz_b
         d = D - cfg.cover
         I = phi * b * D ** 3 / 12.0
         A = b * D
@@ -561,11 +579,76 @@ def _member_properties(mem, n, xs, ys, h, Dc, Db, bb, at_col, pw_col, at_beam, p
         if Mc >= My:  # very light reinforcement: crack and yield together (keep a trilinear)
             Mc = 0.9 * My
         Qc = min(shear_cracking(b, d, fc, (L0 / 2) / d), 0.9 * Qsu)
-        vals = dict(b=b, D=D, L=L, E=E, G=Gm, I=I, A=A, N=N, at=at, pt=pt, pw=pw, Mc=Mc, My=My,
-                    alpha_y=ay, theta_y=My * L / (6 * E * I) * (1.0 / ay - 1.0),
-                    k_post=cfg.post_yield_ratio * 6 * E * I / L, Qc=Qc,
-                    Qsu=Qsu, ks=Gm * A / (cfg.kappa * L), gamma_u=cfg.shear_ultimate_strain,
+        Lf = L - ra - rb  # flexible length: the elastic element between the springs
+        vals = dict(b=b, D=D, L=L, ra=ra, rb=rb, E=E, G=Gm, I=I, A=A, N=N, at=at, pt=pt, pw=pw,
+                    Mc=Mc, My=My, alpha_y=ay, theta_y=My * Lf / (6 * E * I) * (1.0 / ay - 1.0),
+                    k_post=cfg.post_yield_ratio * 6 * E * I / Lf, Qc=Qc,
+                    Qsu=Qsu, ks=Gm * A / (cfg.kappa * Lf), gamma_u=cfg.shear_ultimate_strain,
                     ka=E * A / L if k == 0 else 0.0, a_over_D=aD)
         for key, v in vals.items():
             out[key][e] = v
+    return out
+
+
+def check_design(sk: Skeleton, cfg: DesignConfig) -> dict:
+    """Re-check a skeleton against the design rules from its *stored* member properties.
+
+    Independent of the sizing loop: the design loads are recomputed from the stored floor masses
+    and height, the frames are rebuilt from the members (:func:`solvers.ocm.condense.lumped_frame`,
+    with the columns' shear deformation), and every member's demand is compared with the capacity
+    implied by its stored reinforcement. Returns the ratios (<= 1 passes) and ``ok``.
+    """
+    from solvers.ocm.condense import lumped_frame
+
+    n, mem = sk.n, sk.members
+    h = float(sk.storey["h"][0])
+    floor_w = np.asarray(sk.storey["mass"]) * G
+    T, Rt, Ai, W, Q = design_storey_shears(floor_w, sk.height, cfg)
+    lat = np.append(Q[:-1] - Q[1:], Q[-1])
+    zs = np.arange(n + 1) * h
+    fc = cfg.concrete_strength
+    rho = sk.area / (sk.lx * sk.ly)
+    drift = np.zeros((n, 2))
+    beam_ratio = col_ratio = shear_ratio = 0.0
+    for d in range(2):
+        lines = sk.xs if d == 0 else sk.ys
+        perp = sk.ys if d == 0 else sk.xs
+        col, beam, cprop, bprop = lumped_frame(mem, n, sk.xs, sk.ys, h, d, "rigid",
+                                               column_shear=True)
+        qline = 0.5 * rho * cfg.floor_weight * _tributary(perp)
+        beam["q"] = np.stack([np.zeros_like(beam["EI"]), np.full_like(beam["EI"], qline.sum())], -1)
+        r = solve_frame(lines, zs, col, beam, np.stack([lat, np.zeros(n)], axis=1))
+        drift[:, d] = np.abs(np.diff(np.concatenate([[0.0], r.u[:, 0]]))) / h
+        kind = BEAM = 1 + d
+        key = mem["ix"] if d == 0 else mem["iy"]
+        pkey = mem["iy"] if d == 0 else mem["ix"]
+        for e in np.flatnonzero(mem["kind"] == kind):
+            lv, j, p = int(mem["level"][e]) - 1, int(key[e]), int(pkey[e])
+            EI = mem["E"][e] * mem["I"][e]
+            share_e = EI / bprop["EI"][lv, j]
+            share_g = qline[p] / qline.sum()
+            MD = np.abs(r.beam_m[lv, j, :, 0]) * share_e + np.abs(r.beam_m[lv, j, :, 1]) * share_g
+            dd = mem["D"][e] - cfg.cover
+            Ma = mem["at"][e] * cfg.steel_yield * 7.0 / 8.0 * dd
+            beam_ratio = max(beam_ratio, MD.max() / Ma)
+            Lf = mem["L"][e] - mem["ra"][e] - mem["rb"][e]
+            Qmu = qline[p] * mem["L"][e] / 2 + 2 * mem["My"][e] / Lf
+            shear_ratio = max(shear_ratio, cfg.shear_margin * Qmu / mem["Qsu"][e])
+        count = (sk.ys if d == 0 else sk.xs).size
+        for e in np.flatnonzero(mem["kind"] == 0):
+            lv, j = int(mem["level"][e]) - 1, int(key[e])
+            ME = np.abs(r.col_m[lv, j, :, 0]).max() / count
+            Ma = column_yield_moment(mem["at"][e], mem["b"][e], mem["D"][e], mem["N"][e],
+                                     cfg.steel_yield, fc)
+            col_ratio = max(col_ratio, ME / Ma)
+            Lf = mem["L"][e] - mem["ra"][e] - mem["rb"][e]
+            shear_ratio = max(shear_ratio, cfg.shear_margin * 2 * mem["My"][e] / Lf / mem["Qsu"][e])
+    c = mem["kind"] == 0
+    axial = float(np.max(mem["N"][c] / (mem["b"][c] * mem["D"][c] * fc)))
+    out = dict(T=T, Q=Q, drift=drift, drift_ratio=float(drift.max() / cfg.drift_limit),
+               beam_moment_ratio=beam_ratio, column_moment_ratio=col_ratio,
+               shear_ratio=shear_ratio, axial_ratio=axial / cfg.axial_ratio_max)
+    tol = 1.0 + 1e-6
+    out["ok"] = all(out[k] <= tol for k in ("drift_ratio", "beam_moment_ratio",
+                                            "column_moment_ratio", "shear_ratio", "axial_ratio"))
     return out

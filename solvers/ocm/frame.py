@@ -12,9 +12,13 @@ moments ``M = (M_a, M_b)`` (counter-clockwise on the member) and end rotations r
     r = F M,   F = L / (6 EI) [[2, -1], [-1, 2]] + diag(f_a, f_b) + 1 / (GA_s L) [[1, 1], [1, 1]]
 
 (``f_a, f_b`` the spring flexibilities, 0 for a rigid spring; the last term is the shear
-deformation), and ``k = F^-1`` is assembled through the chord rotation ``(v_b - v_a) / L``. A beam
-carrying a uniform load ``q`` (N/m, downward) adds the fixed-end forces of an elastic member
-(``q L / 2``, ``q L^2 / 12``), used for the gravity moments of the design.
+deformation), and ``k = F^-1`` is assembled through the chord rotation ``(v_b - v_a) / L``.
+Members may have rigid end zones of lengths ``r_a, r_b`` (the beam-column joints, Japanese practice:
+the member face less a quarter of the depth of the member framing in); ``L`` in ``F`` is then the
+flexible length ``L - r_a - r_b`` and the springs sit at the ends of the flexible part, where the
+reported end moments are taken (face moments). A beam carrying a uniform load ``q`` (N/m, downward)
+adds the fixed-end forces of its flexible part (``q L / 2``, ``q L^2 / 12``) and the loads of its
+rigid zones, used for the gravity moments of the design.
 
 This is what the model generator uses for the design check and what the condensation uses to derive
 each storey's initial and yield-secant stiffness (:mod:`solvers.ocm.condense`).
@@ -31,10 +35,10 @@ from scipy.linalg import cho_factor, cho_solve
 @dataclass
 class FrameResult:
     u: np.ndarray        # (n, ncase) floor displacement, m
-    col_m: np.ndarray    # (n, m, 2, ncase) column end moments (bottom, top), N m, ccw on member
+    col_m: np.ndarray    # (n, m, 2, ncase) column face moments (bottom, top), N m, ccw on member
     col_v: np.ndarray    # (n, m, ncase) column shear (horizontal force at the top end), N
     col_n: np.ndarray    # (n, m, ncase) column axial force, N, compression positive
-    beam_m: np.ndarray   # (n, m-1, 2, ncase) beam end moments (left, right), N m, ccw on member
+    beam_m: np.ndarray   # (n, m-1, 2, ncase) beam face moments (left, right), N m, ccw on member
     beam_v: np.ndarray   # (n, m-1, 2, ncase) beam end shear (upward force on the member), N
 
 
@@ -49,22 +53,29 @@ def _member_k(L, EI, GAs, fa, fb):
     return np.linalg.inv(F)
 
 
-def _local_stiffness(L, EA, k):
-    """(ne, 6, 6) local stiffness on (u_a, v_a, th_a, u_b, v_b, th_b)."""
+def _local_stiffness(L, EA, k, ra, rb):
+    """(ne, 6, 6) local stiffness on (u_a, v_a, th_a, u_b, v_b, th_b) and the (ne, 4, 4) map R
+    from node to flexible-part end displacements (v_a', th_a', v_b', th_b')."""
     ne = L.size
+    Lf = L - ra - rb
     K = np.zeros((ne, 6, 6))
     ka = EA / L
     K[:, 0, 0] = K[:, 3, 3] = ka
     K[:, 0, 3] = K[:, 3, 0] = -ka
     B = np.zeros((ne, 2, 4))
-    B[:, 0, 0] = B[:, 1, 0] = 1.0 / L
-    B[:, 0, 2] = B[:, 1, 2] = -1.0 / L
+    B[:, 0, 0] = B[:, 1, 0] = 1.0 / Lf
+    B[:, 0, 2] = B[:, 1, 2] = -1.0 / Lf
     B[:, 0, 1] = 1.0
     B[:, 1, 3] = 1.0
-    Kb = np.einsum("eji,ejk,ekl->eil", B, k, B)
+    R = np.zeros((ne, 4, 4))
+    R[:, 0, 0] = R[:, 1, 1] = R[:, 2, 2] = R[:, 3, 3] = 1.0
+    R[:, 0, 1] = ra
+    R[:, 2, 3] = -rb
+    BR = np.einsum("eij,ejk->eik", B, R)
+    Kb = np.einsum("eji,ejk,ekl->eil", BR, k, BR)
     idx = np.array([1, 2, 4, 5])
     K[:, idx[:, None], idx[None, :]] = Kb
-    return K
+    return K, R, B
 
 
 # rotation of a vertical member (bottom -> top): local x = global Z, local y = -global X
@@ -78,8 +89,8 @@ for _o in (0, 3):
 def solve_frame(xs, zs, col, beam, lateral, joint_loads=None) -> FrameResult:
     """Solve the frame for one or several load cases.
 
-    ``col`` and ``beam`` are dicts of arrays: columns (n, m): ``EI EA GAs fa fb``; beams (n, m-1):
-    ``EI GAs fa fb`` and optionally ``q`` (n, m-1, ncase) uniform downward load. ``lateral``
+    ``col`` and ``beam`` are dicts of arrays: columns (n, m): ``EI EA GAs fa fb ra rb``; beams
+    (n, m-1): ``EI GAs fa fb ra rb`` and optionally ``q`` (n, m-1, ncase) uniform downward load. ``lateral``
     (n, ncase) floor forces (N), ``joint_loads`` (n, m, ncase) downward joint forces (N).
     Unlisted flexibilities default to rigid springs; ``GAs = inf`` means no shear deformation.
     """
@@ -107,9 +118,12 @@ def solve_frame(xs, zs, col, beam, lateral, joint_loads=None) -> FrameResult:
     li, lj = np.meshgrid(np.arange(1, n + 1), np.arange(m), indexing="ij")
     li, lj = li.ravel(), lj.ravel()
     Lc = (zs[li] - zs[li - 1])
-    kc = _member_k(Lc, col["EI"].ravel(), col.get("GAs", np.full((n, m), np.inf)).ravel(),
+    rac = col.get("ra", np.zeros((n, m))).ravel()
+    rbc = col.get("rb", np.zeros((n, m))).ravel()
+    kc = _member_k(Lc - rac - rbc, col["EI"].ravel(),
+                   col.get("GAs", np.full((n, m), np.inf)).ravel(),
                    col.get("fa", np.zeros((n, m))).ravel(), col.get("fb", np.zeros((n, m))).ravel())
-    Kc_loc = _local_stiffness(Lc, col["EA"].ravel(), kc)
+    Kc_loc, Rc, Bc = _local_stiffness(Lc, col["EA"].ravel(), kc, rac, rbc)
     Kc = np.einsum("ji,ejk,kl->eil", _TCOL, Kc_loc, _TCOL)
     dc = np.stack([udof(li - 1), vdof(li - 1, lj), rdof(li - 1, lj),
                    udof(li), vdof(li, lj), rdof(li, lj)], axis=1)
@@ -117,10 +131,14 @@ def solve_frame(xs, zs, col, beam, lateral, joint_loads=None) -> FrameResult:
     bi, bj = np.meshgrid(np.arange(1, n + 1), np.arange(m - 1), indexing="ij")
     bi, bj = bi.ravel(), bj.ravel()
     Lb = xs[bj + 1] - xs[bj]
-    kb = _member_k(Lb, beam["EI"].ravel(), beam.get("GAs", np.full((n, m - 1), np.inf)).ravel(),
+    rab = beam.get("ra", np.zeros((n, m - 1))).ravel()
+    rbb = beam.get("rb", np.zeros((n, m - 1))).ravel()
+    kb = _member_k(Lb - rab - rbb, beam["EI"].ravel(),
+                   beam.get("GAs", np.full((n, m - 1), np.inf)).ravel(),
                    beam.get("fa", np.zeros((n, m - 1))).ravel(),
                    beam.get("fb", np.zeros((n, m - 1))).ravel())
-    Kb = _local_stiffness(Lb, np.zeros_like(Lb), kb)  # axial: rigid diaphragm, no deformation
+    # axial: rigid diaphragm, no deformation
+    Kb, Rb, Bb = _local_stiffness(Lb, np.zeros_like(Lb), kb, rab, rbb)
     db = np.stack([udof(bi), vdof(bi, bj), rdof(bi, bj),
                    udof(bi), vdof(bi, bj + 1), rdof(bi, bj + 1)], axis=1)
     K = np.zeros((nd + 1, nd + 1))
@@ -128,12 +146,20 @@ def solve_frame(xs, zs, col, beam, lateral, joint_loads=None) -> FrameResult:
         np.add.at(K, (de[:, :, None], de[:, None, :]), Ke)
     P = np.zeros((nd + 1, ncase))
     P[:n] += lateral
-    fef = np.zeros((Lb.size, 6, ncase))
+    fef = np.zeros((Lb.size, 6, ncase))     # at the nodes
+    fefx = np.zeros((Lb.size, 4, ncase))    # at the ends of the flexible part (v, M, v, M)
     if "q" in beam:
         q = np.asarray(beam["q"], float).reshape(Lb.size, -1) * np.ones((1, ncase))
-        fef[:, 1] = fef[:, 4] = q * Lb[:, None] / 2
-        fef[:, 2] = q * Lb[:, None] ** 2 / 12
-        fef[:, 5] = -fef[:, 2]
+        Lf = (Lb - rab - rbb)[:, None]
+        fefx[:, 0] = fefx[:, 2] = q * Lf / 2
+        fefx[:, 1] = q * Lf ** 2 / 12
+        fefx[:, 3] = -fefx[:, 1]
+        # transfer to the nodes through the rigid zones, plus the rigid zones' own load
+        a, b = rab[:, None], rbb[:, None]
+        fef[:, 1] = fefx[:, 0] + q * a
+        fef[:, 2] = fefx[:, 1] + a * fefx[:, 0] + q * a * a / 2
+        fef[:, 4] = fefx[:, 2] + q * b
+        fef[:, 5] = fefx[:, 3] - b * fefx[:, 2] - q * b * b / 2
         np.add.at(P, db, -fef)
     if joint_loads is not None:
         jl = np.asarray(joint_loads, float).reshape(n, m, -1) * np.ones((1, 1, ncase))
@@ -146,13 +172,17 @@ def solve_frame(xs, zs, col, beam, lateral, joint_loads=None) -> FrameResult:
     except np.linalg.LinAlgError:
         raise ValueError("frame stiffness matrix is not positive definite (an unstable frame: "
                          "check member stiffnesses)") from None
-    # member end forces
+    # member end forces: moments at the ends of the flexible parts (where the springs are)
     qc = np.einsum("ij,ejc->eic", _TCOL, X[dc])
     fc = np.einsum("eij,ejc->eic", Kc_loc, qc)
-    fb = np.einsum("eij,ejc->eic", Kb, X[db]) + fef
-    col_m = np.stack([fc[:, 2], fc[:, 5]], axis=1).reshape(n, m, 2, ncase)
+    idx = np.array([1, 2, 4, 5])
+    mc = np.einsum("eij,ejk,ekl,elc->eic", kc, Bc, Rc, qc[:, idx])
+    qb = X[db]
+    mb = np.einsum("eij,ejk,ekl,elc->eic", kb, Bb, Rb, qb[:, idx]) + fefx[:, [1, 3]]
+    fb = np.einsum("eij,ejc->eic", Kb, qb) + fef
+    col_m = mc.reshape(n, m, 2, ncase)
     col_v = (-fc[:, 4]).reshape(n, m, ncase)  # local y = -X: force on the top end along +X
     col_n = (-fc[:, 3]).reshape(n, m, ncase)  # axial force at the top, compression positive
-    beam_m = np.stack([fb[:, 2], fb[:, 5]], axis=1).reshape(n, m - 1, 2, ncase)
+    beam_m = mb.reshape(n, m - 1, 2, ncase)
     beam_v = np.stack([fb[:, 1], fb[:, 4]], axis=1).reshape(n, m - 1, 2, ncase)
     return FrameResult(X[:n], col_m, col_v, col_n, beam_m, beam_v)

@@ -26,7 +26,8 @@ node                x y z        node coordinates, building axes (m; z up from t
 member              kind         0 column, 1 beam along x, 2 beam along y
                     node_a/b     end nodes (indices within the building's nodes)
                     level ix iy  storey (columns) or floor (beams) index from 1, grid position
-                    b D L        section width, depth, length (m)
+                    b D L        section width, depth, length node to node (m)
+                    ra rb        rigid joint zones at node_a / node_b (m)
                     E G          Young's and shear modulus (Pa); I (m4, with slab), A (m2)
                     N            long-term axial force, compression > 0 (N)
                     at pt pw     tension steel area (m2), ratio a_t/(b d), shear steel ratio
@@ -83,7 +84,8 @@ MEMBER_VARS = {
     "node_a": ("1", "first node (index within the building)"), "node_b": ("1", "second node"),
     "level": ("1", "storey (columns) or floor (beams), from 1"),
     "ix": ("1", "grid position along x"), "iy": ("1", "grid position along y"),
-    "b": ("m", "section width"), "D": ("m", "section depth"), "L": ("m", "length"),
+    "b": ("m", "section width"), "D": ("m", "section depth"), "L": ("m", "length node to node"),
+    "ra": ("m", "rigid zone at node_a"), "rb": ("m", "rigid zone at node_b"),
     "E": ("Pa", "Young's modulus"), "G": ("Pa", "shear modulus"),
     "I": ("m4", "second moment of area (beams with slab factor)"), "A": ("m2", "section area"),
     "N": ("N", "long-term axial force, compression > 0"), "at": ("m2", "tension steel area"),

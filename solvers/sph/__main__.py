@@ -1,0 +1,179 @@
+"""Command line of the SPH solver.
+
+    python -m solvers.sph run PARTICLES.nc --out DIR --end-time T [options]
+    python -m mpi4py -m solvers.sph run ...          (same code path; one rank until issue 7)
+
+The time step is adaptive unless ``--dt`` is given; a fixed dt is checked against the CFL, force and
+viscous conditions at every step and the run stops with an error when it violates one. Physical and
+numerical options default to the study's method (see :mod:`solvers.sph.params`). ``--restart CKPT``
+(a checkpoint file, or a run folder: its latest checkpoint) continues bit-identically with the
+options stored in the checkpoint; giving a different physical option with it is an error.
+Threads: ``NUMBA_NUM_THREADS`` (or ``--threads``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from pathlib import Path
+
+PHYSICS = {  # CLI name -> (SPHParams field, type, help)
+    "--xsph-eps": ("xsph_eps", float, "XSPH coefficient epsilon (default 0.5)"),
+    "--nu": ("nu", float, "kinematic viscosity, m^2/s (default 1e-6, Lo & Shao term)"),
+    "--gamma": ("gamma", float, "Tait exponent (default 7)"),
+    "--alpha": ("alpha", float, "Monaghan artificial viscosity (default 0 = off, as in the study)"),
+    "--density-diffusion": ("density_diffusion", str,
+                            "none (default, as in the study) | molteni | fourtakas"),
+    "--delta": ("delta", float, "density diffusion coefficient (default 0.1)"),
+    "--cfl": ("cfl", float, "CFL number of the adaptive step and the fixed-step check (default 0.25)"),
+    "--reach": ("reach", int, "cells per kernel support 2h, 1-3 (default 2)"),
+    "--max-speed": ("max_speed", float, "stop when a fluid speed exceeds this, m/s (default c0)"),
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="python -m solvers.sph", description=__doc__.split("\n\n")[0])
+    sub = ap.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("run", help="run a particle file to an end time")
+    r.add_argument("particles", help="particle netCDF file (solvers/sph/particle_file.py)")
+    r.add_argument("--out", required=True, help="output folder")
+    r.add_argument("--end-time", type=float, required=True, help="simulated end time, s")
+    r.add_argument("--dt", type=float, default=None, help="fixed time step, s (default: adaptive)")
+    r.add_argument("--c0", default=None,
+                   help="speed of sound, m/s, or 'auto' (10 x estimated max speed); default: the "
+                        "file's c0 attribute")
+    for flag, (_, typ, hlp) in PHYSICS.items():
+        r.add_argument(flag, type=typ, default=None, help=hlp)
+    r.add_argument("--rho-band", type=float, nargs=2, default=None, metavar=("LO", "HI"),
+                   help="stop when a density leaves [LO, HI] x rho0 (default 0.5 1.5)")
+    r.add_argument("--frame-interval", type=float, default=None,
+                   help="simulated seconds between frames (default: first and last only)")
+    r.add_argument("--diag-every", type=int, default=10, help="steps between diagnostics rows")
+    r.add_argument("--checkpoint-every", type=int, default=None, help="steps between checkpoints")
+    r.add_argument("--checkpoint-minutes", type=float, default=None,
+                   help="wall-clock minutes between checkpoints")
+    r.add_argument("--restart", default=None, help="checkpoint file or run folder to continue from")
+    r.add_argument("--probes", default=None, help="probe CSV (name,quantity,x,y,z)")
+    r.add_argument("--probe-interval", type=float, default=None,
+                   help="simulated seconds between probe samples (default: every step)")
+    r.add_argument("--no-vtk", action="store_true", help="netCDF frames only")
+    r.add_argument("--max-steps", type=int, default=None, help="stop after N steps of this run")
+    r.add_argument("--threads", type=int, default=None, help="numba threads (default: NUMBA_NUM_THREADS from 20000 particles up, 1 below)")
+    r.add_argument("--progress-seconds", type=float, default=5.0,
+                   help="wall seconds between progress lines")
+    r.add_argument("--quiet", action="store_true", help="log to the file only")
+    return ap
+
+
+def setup_logging(out: Path, quiet: bool, append: bool) -> None:
+    lg = logging.getLogger("solvers.sph")
+    lg.setLevel(logging.INFO)
+    for h in list(lg.handlers):
+        lg.removeHandler(h)
+    fmt = logging.Formatter("%(asctime)s %(levelname)s %(message)s")
+    out.mkdir(parents=True, exist_ok=True)
+    fh = logging.FileHandler(out / "run.log", mode="a" if append else "w")
+    fh.setFormatter(fmt)
+    lg.addHandler(fh)
+    if not quiet:
+        sh = logging.StreamHandler(sys.stderr)
+        sh.setFormatter(fmt)
+        lg.addHandler(sh)
+    lg.propagate = False
+
+
+def find_checkpoint(path) -> Path:
+    p = Path(path)
+    if p.is_dir():
+        found = sorted(p.glob("checkpoints/ckpt_*.npz")) or sorted(p.glob("ckpt_*.npz"))
+        if not found:
+            raise ValueError(f"{p}: no checkpoints/ckpt_*.npz in this folder")
+        return found[-1]
+    return p
+
+
+def cmd_run(a) -> int:
+    from .domain import default_domain
+    from .output import load_checkpoint
+    from .params import SPHParams
+    from .probes import Probes
+    from .runner import RunOptions, run
+    from .solver import Simulation
+    from .state import ParticleState
+
+    out = Path(a.out)
+    setup_logging(out, a.quiet, append=a.restart is not None)
+    log = logging.getLogger("solvers.sph")
+    domain = default_domain()
+    given = {fld: getattr(a, flag[2:].replace("-", "_")) for flag, (fld, _, _) in PHYSICS.items()}
+    given = {k: v for k, v in given.items() if v is not None}
+    if a.dt is not None:
+        given["dt"] = a.dt
+    if a.rho_band is not None:
+        given["rho_band"] = tuple(a.rho_band)
+    c0_auto = False
+    if a.c0 is not None:
+        if a.c0 == "auto":
+            c0_auto = True
+        else:
+            try:
+                given["c0"] = float(a.c0)
+            except ValueError:
+                raise ValueError(f"--c0 {a.c0!r}: a speed in m/s or 'auto'") from None
+    history = "python -m solvers.sph " + " ".join(sys.argv[1:])
+    opts = RunOptions(end_time=a.end_time, frame_interval=a.frame_interval, diag_every=a.diag_every,
+                      checkpoint_every=a.checkpoint_every, checkpoint_minutes=a.checkpoint_minutes,
+                      probe_interval=a.probe_interval, vtk=not a.no_vtk, max_steps=a.max_steps,
+                      progress_seconds=a.progress_seconds, threads=a.threads)
+    probes = Probes.from_csv(a.probes) if a.probes else None
+    restart = None
+    if a.restart:
+        ck = find_checkpoint(a.restart)
+        d, meta = load_checkpoint(ck)
+        stored = SPHParams.from_dict(meta["params"])
+        for k, v in given.items():
+            sv = getattr(stored, k)
+            if (tuple(v) if isinstance(v, (list, tuple)) else v) != (
+                    tuple(sv) if isinstance(sv, (list, tuple)) else sv):
+                raise ValueError(f"--restart {ck}: option {k}={v!r} differs from the checkpoint's "
+                                 f"{sv!r}; a restart continues with the stored options -- fix: drop it")
+        if c0_auto:
+            raise ValueError("--c0 auto cannot be combined with --restart (c0 is stored)")
+        arrays = {k[len("state_"):]: v for k, v in d.items() if k.startswith("state_")}
+        state = ParticleState.from_arrays(arrays, pid=arrays["pid"])
+        stored.c0 = float(d["c0"])
+        sim = Simulation(state, meta["attrs"], stored, domain=domain, source=meta["source"])
+        sim.restore_clock(d)
+        if Path(a.particles).resolve() != Path(meta["source"]).resolve():
+            log.warning("restart: the checkpoint was made from %s, not %s", meta["source"],
+                        a.particles)
+        restart = meta
+        log.info("restart from %s: t=%.9g s, step %d", ck, sim.t, sim.step_count)
+    else:
+        params = SPHParams(**given)
+        sim = Simulation.from_particle_file(a.particles, params, domain=domain, c0_auto=c0_auto)
+    if sim.t >= opts.end_time:
+        log.info("t=%.6g s is already at or past --end-time %.6g s: nothing to do", sim.t, opts.end_time)
+    run(sim, out, opts, probes=probes, restart=restart, history=history)
+    return 0
+
+
+def main(argv=None) -> int:
+    a = build_parser().parse_args(argv)
+    from .solver import SPHError
+
+    try:
+        if a.command == "run":
+            return cmd_run(a)
+    except (SPHError, ValueError) as exc:
+        lg = logging.getLogger("solvers.sph")
+        lg.error("%s", exc)
+        if not lg.handlers or getattr(a, "quiet", False):
+            print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,490 @@
+"""Numba kernels of the weakly compressible SPH solver (pure functions over contiguous SoA arrays).
+
+Conventions: SI units, z up; 2D runs live in the x-z plane with ``y == 0`` for every particle, so the
+same 3D loops serve both (the y extent of the cell grid is one cell). ``kind`` is 0 fluid, 1 boundary;
+``halo`` is 1 for ghost copies received from another rank (issue 7): they are sources in the sums,
+never targets, and are not integrated.
+
+Smoothing function: the cubic spline of Monaghan & Lattanzio (1985), support 2h,
+
+    W(q) = sigma * (1 - 1.5 q^2 + 0.75 q^3)   for 0 <= q < 1
+           sigma * 0.25 (2 - q)^3             for 1 <= q < 2,     q = r / h,
+    sigma = 10 / (7 pi h^2) in 2D,  1 / (pi h^3) in 3D.
+
+Every pair term is written with F_ab = W'(r) / r (<= 0), so that grad_a W_ab = x_ab F_ab with
+x_ab = x_a - x_b. The study's equations (2.3), (2.5) are evaluated in the standard form of Monaghan
+(1994) and Lo & Shao (2002)::
+
+    dv_a/dt   = - sum_b m_b (p_a/rho_a^2 + p_b/rho_b^2) grad_a W_ab
+                + g
+                + sum_b m_b 4 nu (x_ab . grad_a W_ab) / ((rho_a + rho_b)(|x_ab|^2 + eta^2)) v_ab
+    drho_a/dt = sum_b m_b v_ab . grad_a W_ab
+
+(the study prints the viscous numerator as ``(v^b - v^a)_j W_,j``; that is dimensionally a rate too
+many, and Lo & Shao's term, which the study cites, has ``(x^b - x^a)_j W_,j``; eta^2 = 0.01 h^2 keeps
+it finite). Optional terms, all off by default (the study has none of them):
+
+* density diffusion (delta-SPH) between fluid particles, Molteni & Colagrossi (2009) (``dd_mode`` 1)
+  or with the hydrostatic correction of Fourtakas et al. (2019) (``dd_mode`` 2, its rho^H_ab
+  linearised: rho0 g z_ab / c0^2, exact to (rho0 g 2h / B)/gamma < 1e-3 relative)::
+
+      drho_a/dt += 2 delta h c0 sum_b (rho_b - rho_a - rho^H_ab) (-F_ab) m_b / rho_b
+
+* Monaghan (1992) artificial viscosity with coefficient ``alpha`` (c_ab = c0).
+
+XSPH (Monaghan 1989): dx_a/dt = v_a + eps sum_b (m_b / rho_ab) (v_b - v_a) W_ab over fluid neighbours,
+rho_ab = (rho_a + rho_b) / 2.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+FLUID, BOUNDARY = 0, 1
+# "fastmath where safe": reassociation, contraction, reciprocal and fast functions, but never the
+# no-NaN/no-Inf assumptions, so a NaN produced in a step reaches the checks instead of being
+# optimised away.
+FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
+
+
+def kernel_sigma(h: float, dim: int) -> float:
+    """Normalisation of the cubic spline (m^-dim)."""
+    if dim == 2:
+        return 10.0 / (7.0 * math.pi * h * h)
+    return 1.0 / (math.pi * h ** 3)
+
+
+@njit(cache=True)
+def cubic_w(q, sigma):
+    """W(q) for a scalar q = r/h (used by probes and tests)."""
+    if q < 1.0:
+        return sigma * (1.0 - 1.5 * q * q + 0.75 * q * q * q)
+    if q < 2.0:
+        t = 2.0 - q
+        return sigma * 0.25 * t * t * t
+    return 0.0
+
+
+@njit(cache=True)
+def cubic_dwdq(q, sigma):
+    """dW/dq for a scalar q (used by tests)."""
+    if q < 1.0:
+        return sigma * (-3.0 * q + 2.25 * q * q)
+    if q < 2.0:
+        t = 2.0 - q
+        return -sigma * 0.75 * t * t
+    return 0.0
+
+
+# ----------------------------------------------------------------------------------------------
+# cell-linked list: particles sorted by cell with a stable counting sort
+# ----------------------------------------------------------------------------------------------
+
+@njit(cache=True, parallel=True)
+def cell_indices(x, y, z, ox, oy, oz, inv_s, ncx, ncy, ncz, cell):
+    """Cell of every particle, x fastest: cell = (iz * ncy + iy) * ncx + ix (clamped to the grid)."""
+    for i in prange(x.shape[0]):
+        ix = int(math.floor((x[i] - ox) * inv_s))
+        iy = int(math.floor((y[i] - oy) * inv_s))
+        iz = int(math.floor((z[i] - oz) * inv_s))
+        ix = min(max(ix, 0), ncx - 1)
+        iy = min(max(iy, 0), ncy - 1)
+        iz = min(max(iz, 0), ncz - 1)
+        cell[i] = (iz * ncy + iy) * ncx + ix
+
+
+@njit(cache=True)
+def counting_sort(cell, kind, ncells, perm, cell_start, fluid_before):
+    """Stable counting sort by cell.
+
+    Fills ``perm`` (new position k holds old particle perm[k]), ``cell_start`` (ncells + 1: the
+    particles of cell c are k in [cell_start[c], cell_start[c+1]) after sorting) and ``fluid_before``
+    (ncells + 1: number of fluid particles in cells < c, so a boundary particle can skip rows of cells
+    without fluid). Stability keeps the order deterministic (bit-identical restarts).
+    """
+    n = cell.shape[0]
+    cell_start[:] = 0
+    fluid_before[:] = 0
+    for i in range(n):
+        c = cell[i]
+        cell_start[c + 1] += 1
+        if kind[i] == FLUID:
+            fluid_before[c + 1] += 1
+    for c in range(ncells):
+        cell_start[c + 1] += cell_start[c]
+        fluid_before[c + 1] += fluid_before[c]
+    fill = cell_start[:ncells].copy()
+    for i in range(n):
+        c = cell[i]
+        perm[fill[c]] = i
+        fill[c] += 1
+
+
+@njit(cache=True, parallel=True)
+def gather_f8(src, perm, dst):
+    for k in prange(perm.shape[0]):
+        dst[k] = src[perm[k]]
+
+
+@njit(cache=True, parallel=True)
+def gather_i4(src, perm, dst):
+    for k in prange(perm.shape[0]):
+        dst[k] = src[perm[k]]
+
+
+# ----------------------------------------------------------------------------------------------
+# equation of state and rates
+# ----------------------------------------------------------------------------------------------
+
+@njit(cache=True, parallel=True, fastmath=FASTMATH)
+def tait_pr2(rho, rho0, b_coef, gamma, pr2):
+    """p / rho^2 with Tait's equation (2.6): p = B ((rho/rho0)^gamma - 1), B = c0^2 rho0 / gamma."""
+    inv = 1.0 / rho0
+    if gamma == 7.0:
+        for i in prange(rho.shape[0]):
+            r = rho[i] * inv
+            r2 = r * r
+            r7 = r2 * r2 * r2 * r
+            pr2[i] = b_coef * (r7 - 1.0) / (rho[i] * rho[i])
+    else:
+        for i in prange(rho.shape[0]):
+            pr2[i] = b_coef * ((rho[i] * inv) ** gamma - 1.0) / (rho[i] * rho[i])
+
+
+def tait_pressure(rho, rho0, b_coef, gamma):
+    """Pressure (Pa) from density (numpy, for output)."""
+    return b_coef * ((np.asarray(rho) / rho0) ** gamma - 1.0)
+
+
+@njit(cache=True, parallel=True, fastmath=FASTMATH)
+def compute_rates(x, y, z, vx, vy, vz, rho, pr2, mass, kind, halo,
+                  cell, cell_start, fluid_before, ncx, ncy, ncz, reach,
+                  h, sigma, nu, eps_xsph, alpha, c0, dd_mode, dd_delta, rho0, gx, gy, gz,
+                  ax, ay, az, drho, xsx, xsy, xsz):
+    """Rates of every held non-halo particle, gathered over its neighbours (threads over particles).
+
+    Fluid: acceleration (a*), density rate (drho), XSPH velocity correction eps * sum(...) (xs*).
+    Boundary (dynamic, Crespo et al. 2007): density rate only; acceleration and XSPH are zero.
+    Sums run over all held particles (own and halo) in the cells within ``reach`` of the target's.
+
+    (A branch-free, vectorised inner loop that evaluates every candidate was measured 1.6x slower:
+    rows of cells hold only ~13 candidates, a quarter of them inside the support.)
+    """
+    n = x.shape[0]
+    h4 = 4.0 * h * h
+    inv_h = 1.0 / h
+    sdw = sigma * inv_h              # dW/dr = sdw * dW/dq(q) / sigma
+    eta2 = 0.01 * h * h
+    nu4 = 4.0 * nu
+    dd_c = 2.0 * dd_delta * h * c0 if dd_mode != 0 else 0.0
+    dd_hyd = rho0 * math.sqrt(gx * gx + gy * gy + gz * gz) / (c0 * c0) if dd_mode == 2 else 0.0
+    ac = alpha * c0 * h * 2.0        # Pi_ab = -alpha c0 mu_ab / rho_ab, mu_ab = h v.x / (r^2 + eta^2)
+    for i in prange(n):
+        if halo[i] != 0:
+            continue
+        c = cell[i]
+        ix = c % ncx
+        t = c // ncx
+        iy = t % ncy
+        iz = t // ncy
+        x_lo = max(ix - reach, 0)
+        x_hi = min(ix + reach, ncx - 1)
+        y_lo = max(iy - reach, 0)
+        y_hi = min(iy + reach, ncy - 1)
+        z_lo = max(iz - reach, 0)
+        z_hi = min(iz + reach, ncz - 1)
+        xi = x[i]
+        yi = y[i]
+        zi = z[i]
+        if kind[i] != FLUID:
+            # dynamic boundary particle: v_i = 0, only continuity; boundary neighbours have v = 0 and
+            # add exactly nothing, rows of cells without fluid are skipped
+            d = 0.0
+            for kz in range(z_lo, z_hi + 1):
+                for ky in range(y_lo, y_hi + 1):
+                    base = (kz * ncy + ky) * ncx
+                    if fluid_before[base + x_hi + 1] == fluid_before[base + x_lo]:
+                        continue
+                    js = cell_start[base + x_lo]
+                    je = cell_start[base + x_hi + 1]
+                    for j in range(js, je):
+                        dx = xi - x[j]
+                        dy = yi - y[j]
+                        dz = zi - z[j]
+                        r2 = dx * dx + dy * dy + dz * dz
+                        if r2 < h4 and r2 > 0.0:
+                            r = math.sqrt(r2)
+                            q = r * inv_h
+                            tq = 2.0 - q
+                            dw = (-3.0 * q + 2.25 * q * q) if q < 1.0 else (-0.75 * tq * tq)
+                            d -= mass[j] * (vx[j] * dx + vy[j] * dy + vz[j] * dz) * (dw / r)
+            drho[i] = sdw * d
+            ax[i] = 0.0
+            ay[i] = 0.0
+            az[i] = 0.0
+            xsx[i] = 0.0
+            xsy[i] = 0.0
+            xsz[i] = 0.0
+            continue
+        vxi = vx[i]
+        vyi = vy[i]
+        vzi = vz[i]
+        rhoi = rho[i]
+        pri = pr2[i]
+        sax = 0.0
+        say = 0.0
+        saz = 0.0
+        sd = 0.0
+        sdd = 0.0
+        sxx = 0.0
+        sxy = 0.0
+        sxz = 0.0
+        for kz in range(z_lo, z_hi + 1):
+            for ky in range(y_lo, y_hi + 1):
+                base = (kz * ncy + ky) * ncx
+                js = cell_start[base + x_lo]
+                je = cell_start[base + x_hi + 1]
+                for j in range(js, je):
+                    dx = xi - x[j]
+                    dy = yi - y[j]
+                    dz = zi - z[j]
+                    r2 = dx * dx + dy * dy + dz * dz
+                    if r2 < h4 and r2 > 0.0:
+                        r = math.sqrt(r2)
+                        q = r * inv_h
+                        tq = 2.0 - q
+                        if q < 1.0:
+                            dw = -3.0 * q + 2.25 * q * q
+                            w = 1.0 - 1.5 * q * q + 0.75 * q * q * q
+                        else:
+                            dw = -0.75 * tq * tq
+                            w = 0.25 * tq * tq * tq
+                        mj = mass[j]
+                        f = sdw * dw / r
+                        rhoj = rho[j]
+                        vxij = vxi - vx[j]
+                        vyij = vyi - vy[j]
+                        vzij = vzi - vz[j]
+                        vdx = vxij * dx + vyij * dy + vzij * dz
+                        rsum = rhoi + rhoj
+                        inv_r2e = 1.0 / ((r2 + eta2) * rsum)
+                        mf = mj * f
+                        # pressure (2.3, first term) and, if alpha > 0, Monaghan's artificial
+                        # viscosity; Lo & Shao laminar viscosity (2.3, last term)
+                        cp = -mf * (pri + pr2[j] - ac * min(vdx, 0.0) * inv_r2e)
+                        cv = mf * nu4 * r2 * inv_r2e
+                        sax += cp * dx + cv * vxij
+                        say += cp * dy + cv * vyij
+                        saz += cp * dz + cv * vzij
+                        # continuity (2.5)
+                        sd += mf * vdx
+                        # XSPH and density diffusion between fluid particles only
+                        if kind[j] == FLUID:
+                            cw = 2.0 * mj * w / rsum
+                            sxx -= cw * vxij
+                            sxy -= cw * vyij
+                            sxz -= cw * vzij
+                            if dd_mode != 0:
+                                sdd -= (rhoj - rhoi - dd_hyd * (zi - z[j])) * mf / rhoj
+        ax[i] = sax + gx
+        ay[i] = say + gy
+        az[i] = saz + gz
+        drho[i] = sd + dd_c * sdd
+        xsx[i] = eps_xsph * sigma * sxx
+        xsy[i] = eps_xsph * sigma * sxy
+        xsz[i] = eps_xsph * sigma * sxz
+
+
+# ----------------------------------------------------------------------------------------------
+# predictor-corrector (Monaghan 1989/1994): midpoint form with two rate evaluations per step
+# ----------------------------------------------------------------------------------------------
+
+@njit(cache=True, parallel=True)
+def predictor(dt, x, y, z, vx, vy, vz, rho, kind, halo,
+              x0, y0, z0, vx0, vy0, vz0, rho0s, ax, ay, az, drho, xsx, xsy, xsz):
+    """Save the state at t^n and advance to t^n + dt/2 with the rates at t^n.
+
+    Returns the largest squared displacement (m^2), which the caller checks against the cell skin.
+    """
+    hd = 0.5 * dt
+    dmax = 0.0
+    for i in prange(x.shape[0]):
+        if halo[i] != 0:
+            continue
+        rho0s[i] = rho[i]
+        rho[i] = rho[i] + hd * drho[i]
+        if kind[i] != FLUID:
+            continue
+        x0[i] = x[i]
+        y0[i] = y[i]
+        z0[i] = z[i]
+        vx0[i] = vx[i]
+        vy0[i] = vy[i]
+        vz0[i] = vz[i]
+        ddx = hd * (vx[i] + xsx[i])
+        ddy = hd * (vy[i] + xsy[i])
+        ddz = hd * (vz[i] + xsz[i])
+        x[i] += ddx
+        y[i] += ddy
+        z[i] += ddz
+        vx[i] += hd * ax[i]
+        vy[i] += hd * ay[i]
+        vz[i] += hd * az[i]
+        dmax = max(dmax, ddx * ddx + ddy * ddy + ddz * ddz)
+    return dmax
+
+
+@njit(cache=True, parallel=True)
+def corrector(dt, x, y, z, vx, vy, vz, rho, kind, halo,
+              x0, y0, z0, vx0, vy0, vz0, rho0s, ax, ay, az, drho, xsx, xsy, xsz):
+    """Advance t^n -> t^n + dt with the rates at t^n + dt/2 (x with the mid-step velocity + XSPH).
+
+    Returns the largest squared displacement over the whole step (m^2).
+    """
+    dmax = 0.0
+    for i in prange(x.shape[0]):
+        if halo[i] != 0:
+            continue
+        rho[i] = rho0s[i] + dt * drho[i]
+        if kind[i] != FLUID:
+            continue
+        ddx = dt * (vx[i] + xsx[i])
+        ddy = dt * (vy[i] + xsy[i])
+        ddz = dt * (vz[i] + xsz[i])
+        x[i] = x0[i] + ddx
+        y[i] = y0[i] + ddy
+        z[i] = z0[i] + ddz
+        vx[i] = vx0[i] + dt * ax[i]
+        vy[i] = vy0[i] + dt * ay[i]
+        vz[i] = vz0[i] + dt * az[i]
+        dmax = max(dmax, ddx * ddx + ddy * ddy + ddz * ddz)
+    return dmax
+
+
+# ----------------------------------------------------------------------------------------------
+# reductions (no fastmath: NaN must survive)
+# ----------------------------------------------------------------------------------------------
+
+@njit(cache=True, parallel=True)
+def step_limits(vx, vy, vz, rho, ax, ay, az, kind, halo):
+    """(max speed^2, max |a|^2, max rho) over own fluid particles, for the time-step conditions."""
+    v2 = 0.0
+    a2 = 0.0
+    rmax = 0.0
+    for i in prange(vx.shape[0]):
+        if halo[i] != 0 or kind[i] != FLUID:
+            continue
+        v2 = max(v2, vx[i] * vx[i] + vy[i] * vy[i] + vz[i] * vz[i])
+        a2 = max(a2, ax[i] * ax[i] + ay[i] * ay[i] + az[i] * az[i])
+        rmax = max(rmax, rho[i])
+    return v2, a2, rmax
+
+
+@njit(cache=True)
+def first_bad(x, y, z, vx, vy, vz, rho, kind, halo, vmax2, rho_lo, rho_hi):
+    """Index of the first own particle with a non-finite value, speed^2 > vmax2 or density outside
+    [rho_lo, rho_hi]; -1 if none. Serial so that the reported particle is deterministic."""
+    for i in range(x.shape[0]):
+        if halo[i] != 0:
+            continue
+        s = x[i] + y[i] + z[i] + vx[i] + vy[i] + vz[i] + rho[i]
+        if not math.isfinite(s):
+            return i
+        if rho[i] < rho_lo or rho[i] > rho_hi:
+            return i
+        if kind[i] == FLUID and vx[i] * vx[i] + vy[i] * vy[i] + vz[i] * vz[i] > vmax2:
+            return i
+    return -1
+
+
+@njit(cache=True, parallel=True)
+def fluid_sums(vx, vy, vz, mass, kind, halo):
+    """(kinetic energy J, max speed^2, fluid mass kg, fluid count) over own fluid particles."""
+    ke = 0.0
+    v2m = 0.0
+    m = 0.0
+    cnt = 0
+    for i in prange(vx.shape[0]):
+        if halo[i] != 0 or kind[i] != FLUID:
+            continue
+        v2 = vx[i] * vx[i] + vy[i] * vy[i] + vz[i] * vz[i]
+        ke += 0.5 * mass[i] * v2
+        v2m = max(v2m, v2)
+        m += mass[i]
+        cnt += 1
+    return ke, v2m, m, cnt
+
+
+@njit(cache=True)
+def outside_box(x, y, z, kind, halo, lo0, lo1, lo2, hi0, hi1, hi2, flag):
+    """flag[i] = 1 for own fluid particles outside [lo, hi]; returns how many."""
+    cnt = 0
+    for i in range(x.shape[0]):
+        f = 0
+        if halo[i] == 0 and kind[i] == FLUID:
+            if (x[i] < lo0 or x[i] > hi0 or y[i] < lo1 or y[i] > hi1
+                    or z[i] < lo2 or z[i] > hi2):
+                f = 1
+                cnt += 1
+        flag[i] = f
+    return cnt
+
+
+# ----------------------------------------------------------------------------------------------
+# probes (partial sums, so that ranks can add them)
+# ----------------------------------------------------------------------------------------------
+
+@njit(cache=True)
+def probe_pressure_sums(px, py, pz, x, y, z, rho, pres, mass, kind, halo, h, sigma):
+    """Shepard sums over own fluid particles at points (px, py, pz):
+    (sum p_b W V_b, sum W V_b) per point; p = num / den where den > 0."""
+    npt = px.shape[0]
+    num = np.zeros(npt)
+    den = np.zeros(npt)
+    h4 = 4.0 * h * h
+    for i in range(x.shape[0]):
+        if halo[i] != 0 or kind[i] != FLUID:
+            continue
+        for k in range(npt):
+            dx = px[k] - x[i]
+            dy = py[k] - y[i]
+            dz = pz[k] - z[i]
+            r2 = dx * dx + dy * dy + dz * dz
+            if r2 < h4:
+                wv = cubic_w(math.sqrt(r2) / h, sigma) * mass[i] / rho[i]
+                num[k] += pres[i] * wv
+                den[k] += wv
+    return num, den
+
+
+@njit(cache=True)
+def probe_column_sums(gx, gy, zs, x, y, z, rho, mass, kind, halo, h, sigma):
+    """Kernel volume fraction phi(z) = sum V_b W along vertical lines at (gx, gy) sampled at zs
+    (own fluid particles); returns an array (n_gauges, n_z) to be summed over ranks."""
+    ng = gx.shape[0]
+    nz = zs.shape[0]
+    phi = np.zeros((ng, nz))
+    h4 = 4.0 * h * h
+    dz_s = zs[1] - zs[0] if nz > 1 else 1.0
+    for i in range(x.shape[0]):
+        if halo[i] != 0 or kind[i] != FLUID:
+            continue
+        for g in range(ng):
+            dx = gx[g] - x[i]
+            dy = gy[g] - y[i]
+            d2 = dx * dx + dy * dy
+            if d2 >= h4:
+                continue
+            half = math.sqrt(h4 - d2)
+            k0 = max(int(math.floor((z[i] - half - zs[0]) / dz_s)), 0)
+            k1 = min(int(math.ceil((z[i] + half - zs[0]) / dz_s)), nz - 1)
+            v = mass[i] / rho[i]
+            for k in range(k0, k1 + 1):
+                ddz = zs[k] - z[i]
+                r2 = d2 + ddz * ddz
+                if r2 < h4:
+                    phi[g, k] += v * cubic_w(math.sqrt(r2) / h, sigma)
+    return phi

@@ -1,0 +1,92 @@
+"""Numerical and physical options of the SPH solver, with their defaults and meaning.
+
+Defaults reproduce the study (Fujita et al., Section 2.1.1): cubic spline, Lo & Shao viscosity with
+nu = 1e-6 m^2/s, Tait EOS with gamma = 7, predictor-corrector with XSPH (eps = 0.5), dynamic boundary
+particles, and no stabilisation term beyond these. Every extra term is a named option, off by default:
+
+``density_diffusion``  "none" (default, as in the study), "molteni" (Molteni & Colagrossi 2009) or
+                       "fourtakas" (Fourtakas et al. 2019, hydrostatically corrected); coefficient
+                       ``delta`` (default 0.1, the usual value).
+``alpha``              Monaghan (1992) artificial viscosity coefficient (default 0: the study uses the
+                       laminar term only).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+DENSITY_DIFFUSION = {"none": 0, "molteni": 1, "fourtakas": 2}
+
+
+@dataclass
+class SPHParams:
+    """Solver options (SI units). ``c0 = None`` means: take the particle file's ``c0`` attribute."""
+
+    gamma: float = 7.0                # Tait exponent (2.6)
+    nu: float = 1.0e-6                # kinematic viscosity (m^2 s-1), Lo & Shao term of (2.3)
+    xsph_eps: float = 0.5             # XSPH coefficient epsilon (Monaghan 1989)
+    c0: float | None = None           # reference speed of sound (m s-1); None: file attribute
+    alpha: float = 0.0                # artificial viscosity (Monaghan 1992); 0 = off
+    density_diffusion: str = "none"   # "none" | "molteni" | "fourtakas"
+    delta: float = 0.1                # density diffusion coefficient
+    dt: float | None = None           # fixed time step (s); None: adaptive
+    cfl: float = 0.25                 # C in dt <= C h / (c_max + v_max)
+    force_coef: float = 0.25          # C in dt <= C sqrt(h / a_max)
+    visc_coef: float = 0.125          # C in dt <= C h^2 / nu
+    reach: int = 2                    # cells per kernel support 2h (cell size (2h + skin) / reach)
+    skin: float = 0.1                 # cell skin as a fraction of h (covers the half-step motion)
+    rho_band: tuple = (0.5, 1.5)      # allowed density band as multiples of rho0 (stop outside)
+    max_speed: float | None = None    # stop when a fluid speed exceeds this (m s-1); None: c0
+
+    def __post_init__(self):
+        if self.density_diffusion not in DENSITY_DIFFUSION:
+            raise ValueError(f"density_diffusion={self.density_diffusion!r}: choose one of "
+                             f"{sorted(DENSITY_DIFFUSION)}")
+        checks = {"gamma": self.gamma > 0, "nu": self.nu >= 0, "xsph_eps": 0 <= self.xsph_eps <= 1,
+                  "alpha": self.alpha >= 0, "delta": self.delta >= 0, "cfl": 0 < self.cfl <= 1,
+                  "force_coef": 0 < self.force_coef <= 1, "visc_coef": 0 < self.visc_coef <= 1,
+                  "reach": self.reach in (1, 2, 3), "skin": 0 < self.skin <= 1}
+        for k, ok in checks.items():
+            if not ok:
+                raise ValueError(f"SPH option {k}={getattr(self, k)!r} is out of range")
+        if self.dt is not None and not self.dt > 0:
+            raise ValueError(f"SPH option dt={self.dt!r} must be positive")
+        if self.c0 is not None and not self.c0 > 0:
+            raise ValueError(f"SPH option c0={self.c0!r} must be positive")
+        lo, hi = self.rho_band
+        if not 0 < lo < 1 < hi:
+            raise ValueError(f"SPH option rho_band={self.rho_band!r} must satisfy 0 < lo < 1 < hi")
+        self.rho_band = (float(lo), float(hi))
+
+    def to_dict(self) -> dict:
+        d = dataclasses.asdict(self)
+        d["rho_band"] = list(self.rho_band)
+        return d
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "SPHParams":
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = set(d) - names
+        if unknown:
+            raise ValueError(f"unknown SPH options {sorted(unknown)}; known: {sorted(names)}")
+        d = dict(d)
+        if "rho_band" in d:
+            d["rho_band"] = tuple(d["rho_band"])
+        return cls(**d)
+
+
+def estimate_c0(arrays: dict, gravity=(0.0, 0.0, -9.81), factor: float = 10.0) -> float:
+    """c0 = factor x the largest speed the input can reach: sqrt(max|v0|^2 + 2 g H), H the height of
+    the highest fluid particle above the lowest particle (the largest fall, energy conservation)."""
+    import numpy as np
+
+    fluid = np.asarray(arrays["kind"]) == 0
+    if not fluid.any():
+        raise ValueError("estimate_c0: no fluid particles")
+    v2 = (np.asarray(arrays["vx"]) ** 2 + np.asarray(arrays["vy"]) ** 2
+          + np.asarray(arrays["vz"]) ** 2)[fluid].max()
+    g = math.sqrt(sum(float(c) ** 2 for c in gravity))
+    fall = float(np.max(np.asarray(arrays["z"])[fluid]) - np.min(arrays["z"]))
+    return factor * math.sqrt(float(v2) + 2.0 * g * max(fall, 0.0))

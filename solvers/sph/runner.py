@@ -1,0 +1,211 @@
+"""The run loop: steps a :class:`~solvers.sph.solver.Simulation` to an end time and writes the outputs
+of :mod:`solvers.sph.output` (frames, diagnostics, probes, checkpoints, progress, run_info.json)."""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import platform
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+from .output import (DIAG_COLUMNS, DIAG_UNITS, CsvTable, FrameWriter, atomic_write_bytes,
+                     save_checkpoint)
+from .solver import SPHError
+
+log = logging.getLogger("solvers.sph")
+
+
+@dataclass
+class RunOptions:
+    """Output and control options of a run (times in s of simulated time unless said otherwise)."""
+
+    end_time: float
+    frame_interval: float | None = None      # None: first and last frame only
+    diag_every: int = 10                     # diagnostics row every N steps (and at every frame)
+    checkpoint_every: int | None = None      # steps between checkpoints
+    checkpoint_minutes: float | None = None  # wall-clock minutes between checkpoints
+    keep_checkpoints: int = 2                # periodic checkpoints kept (the final one always)
+    probe_interval: float | None = None      # None: every step
+    vtk: bool = True
+    max_steps: int | None = None             # stop after this many steps of this invocation
+    progress_seconds: float = 5.0            # wall seconds between progress lines
+    threads: int | None = None               # numba threads (None: automatic, Simulation.use_threads)
+
+    def __post_init__(self):
+        if not self.end_time > 0:
+            raise ValueError(f"--end-time {self.end_time} must be positive")
+        for k in ("frame_interval", "checkpoint_minutes", "probe_interval"):
+            v = getattr(self, k)
+            if v is not None and not v > 0:
+                raise ValueError(f"{k}={v} must be positive")
+        for k in ("checkpoint_every", "max_steps"):
+            v = getattr(self, k)
+            if v is not None and v < 1:
+                raise ValueError(f"{k}={v} must be at least 1")
+        if self.diag_every < 1:
+            raise ValueError(f"diag_every={self.diag_every} must be at least 1")
+
+
+def run(sim, out_dir, opts: RunOptions, probes=None, restart: dict | None = None,
+        history: str = "") -> dict:
+    """Advance ``sim`` to ``opts.end_time``; returns the run summary (also in run_info.json).
+
+    ``restart`` is the output bookkeeping of a checkpoint (frame index, next frame and probe times).
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    t_restart = sim.t if restart else None
+    frames = FrameWriter(out, vtk=opts.vtk, attrs={"source": sim.source})
+    diag = CsvTable(out / "diagnostics.csv", DIAG_COLUMNS, restart_time=t_restart,
+                    header_note="units: " + ", ".join(f"{k} [{u}]" for k, u in DIAG_UNITS.items()))
+    ptab = None
+    if probes is not None:
+        ptab = CsvTable(out / "probes.csv", ["time"] + probes.names, restart_time=t_restart,
+                        header_note="probe values: pressure [Pa], height [m]")
+    info = {"version": __version__, "source": sim.source, "out": str(out), "history": history,
+            "params": sim.params.to_dict(), "c0": sim.c0, "dim": sim.dim, "dx": sim.dx, "h": sim.h,
+            "run_options": {k: getattr(opts, k) for k in opts.__dataclass_fields__},
+            "python": platform.python_version(), "restart_from_step": sim.step_count if restart else None}
+    if restart:
+        frame_index = int(restart["frame_index"])
+        next_frame = float(restart["next_frame_time"])
+        next_probe = float(restart["next_probe_time"])
+        frames.restart_at(frame_index)
+    else:
+        frame_index = 0
+        next_frame = opts.frame_interval if opts.frame_interval else math.inf
+        next_probe = 0.0
+        frames.write_boundary(sim)
+    m_initial = restart["fluid_mass_initial"] if restart else sim.diagnostics()["fluid_mass"]
+    last_ckpt_step = sim.step_count
+    last_ckpt_wall = time.monotonic()
+    ckpts: list[Path] = []
+
+    last_frame_step = sim.step_count if restart else -1
+
+    def write_frame():
+        nonlocal frame_index, last_frame_step
+        frames.write(sim, frame_index, history=history)
+        frame_index += 1
+        last_frame_step = sim.step_count
+
+    def bookkeeping(index=None):
+        return {"frame_index": frame_index if index is None else index,
+                "next_frame_time": next_frame,
+                "next_probe_time": next_probe, "fluid_mass_initial": m_initial,
+                "version": __version__}
+
+    def checkpoint(final=False, index=None):
+        nonlocal last_ckpt_step, last_ckpt_wall
+        p = out / "checkpoints" / f"ckpt_{sim.step_count:09d}.npz"
+        save_checkpoint(p, sim, bookkeeping(index))
+        last_ckpt_step, last_ckpt_wall = sim.step_count, time.monotonic()
+        if not final:
+            ckpts.append(p)
+            while len(ckpts) > opts.keep_checkpoints:
+                old = ckpts.pop(0)
+                if old.exists():
+                    old.unlink()
+        return p
+
+    def sample_probes():
+        nonlocal next_probe
+        if ptab is not None and sim.t >= next_probe - 1e-12:
+            row = probes.sample(sim)
+            row["time"] = sim.t
+            ptab.write(row)
+            next_probe = (sim.t + opts.probe_interval) if opts.probe_interval else sim.t
+
+    if not restart:
+        write_frame()
+        diag.write(sim.diagnostics())
+        sample_probes()
+
+    n_particles = sim.state.n
+    threads = sim.use_threads(opts.threads)
+    info["threads"] = threads
+    wall0 = time.monotonic()
+    last_prog_wall, last_prog_step, last_prog_t = wall0, sim.step_count, sim.t
+    steps_here = 0
+    status = "completed"
+    end = opts.end_time
+    log.info("run from t=%.6g s (step %d) to t=%.6g s: %d particles, %d threads, %s dt, out=%s",
+             sim.t, sim.step_count, end, n_particles, threads,
+             f"fixed {sim.params.dt:g} s" if sim.params.dt else f"adaptive (cfl {sim.params.cfl})", out)
+    try:
+        while sim.t < end and (opts.max_steps is None or steps_here < opts.max_steps):
+            try:
+                sim.step()
+            except SPHError:
+                write_frame()
+                diag.write(sim.diagnostics())
+                log.error("a last frame (%d) with the state at failure is in %s/frames",
+                          frame_index - 1, out)
+                raise
+            steps_here += 1
+            n_particles = sim.state.n
+            wrote_frame = False
+            if sim.t >= next_frame - 1e-12:
+                write_frame()
+                wrote_frame = True
+                while next_frame <= sim.t + 1e-12:
+                    next_frame += opts.frame_interval
+            if wrote_frame or sim.step_count % opts.diag_every == 0:
+                diag.write(sim.diagnostics())
+            sample_probes()
+            if (opts.checkpoint_every and sim.step_count - last_ckpt_step >= opts.checkpoint_every) or (
+                    opts.checkpoint_minutes and
+                    time.monotonic() - last_ckpt_wall >= 60.0 * opts.checkpoint_minutes):
+                checkpoint()
+            now = time.monotonic()
+            if now - last_prog_wall >= opts.progress_seconds:
+                _progress(sim, end, now - last_prog_wall, sim.step_count - last_prog_step,
+                          sim.t - last_prog_t)
+                last_prog_wall, last_prog_step, last_prog_t = now, sim.step_count, sim.t
+        # a closing frame unless one was just written; it is not a scheduled frame, so the final
+        # checkpoint points a restart at its index (the restart overwrites it with the next one)
+        index_before = frame_index
+        if last_frame_step != sim.step_count:
+            write_frame()
+        diag.write(sim.diagnostics())
+        final_ckpt = checkpoint(final=True, index=index_before)
+    except Exception as exc:
+        status = f"failed: {exc}"
+        raise
+    finally:
+        wall = time.monotonic() - wall0
+        d = sim.diagnostics()
+        info.update(status=status, t_end=sim.t, steps=sim.step_count, steps_this_run=steps_here,
+                    wall_s=wall, particles=n_particles, frames=frame_index,
+                    particle_steps_per_s=(n_particles * steps_here / wall) if wall > 0 else None,
+                    fluid_mass_initial=m_initial, fluid_mass=d["fluid_mass"],
+                    removed=d["removed"], removed_mass=d["removed_mass"],
+                    mass_balance_rel=((d["fluid_mass"] + d["removed_mass"] - m_initial) / m_initial
+                                      if m_initial else None))
+        if status == "completed":
+            info["final_checkpoint"] = str(final_ckpt)
+        atomic_write_bytes(out / "run_info.json", json.dumps(info, indent=1, default=str).encode())
+        diag.close()
+        if ptab is not None:
+            ptab.close()
+    log.info("done: t=%.6g s, %d steps in %.1f s wall (%.3g particle-steps/s), %d frames, "
+             "%d particles removed", sim.t, steps_here, wall, info["particle_steps_per_s"] or 0,
+             frame_index, d["removed"])
+    return info
+
+
+def _progress(sim, end, dwall, dsteps, dt_sim):
+    frac = min(sim.t / end, 1.0)
+    bar = "#" * int(20 * frac) + "." * (20 - int(20 * frac))
+    rate = dsteps / dwall if dwall > 0 else 0.0
+    sim_rate = dt_sim / dwall if dwall > 0 else 0.0
+    eta = (end - sim.t) / sim_rate if sim_rate > 0 else math.inf
+    eta_s = time.strftime("%H:%M:%S", time.gmtime(eta)) if np.isfinite(eta) and eta < 8.6e6 else "?"
+    log.info("[%s] t=%.5g/%.5g s  step %d  dt=%.3g s  %.1f steps/s  ETA %s  n=%d removed=%d",
+             bar, sim.t, end, sim.step_count, sim.dt_last, rate, eta_s, sim.state.n, sim.removed)

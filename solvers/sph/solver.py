@@ -1,0 +1,309 @@
+"""The WCSPH time stepper: one :class:`Simulation` owns the particles of one rank and advances them.
+
+One step (predictor-corrector, Monaghan 1989/1994, midpoint form, two rate evaluations)::
+
+    domain.migrate                         hook (issue 7): ownership changes, halos dropped
+    domain.exchange_halos(refresh=False)   hook: halo copies appended
+    sort by cell                           counting sort; the cells serve both evaluations
+    rates at t^n                           EOS (2.6), momentum (2.3), continuity (2.5), XSPH
+    dt                                     adaptive, or the fixed dt checked against its limits
+    predictor  -> t^n + dt/2               x, v, rho with the rates at t^n
+    domain.exchange_halos(refresh=True)    hook: halo copies refreshed to the predicted state
+    rates at t^n + dt/2
+    corrector  -> t^n + dt                 v^{n+1} = v^n + dt a^{n+1/2}, x^{n+1} = x^n + dt (v + xsph)^{n+1/2}
+    remove fluid particles outside the domain box (counted), sanity checks
+
+Time-step conditions (Monaghan 1992, Morris et al. 1997): dt <= cfl h / (c_max + v_max),
+dt <= force_coef sqrt(h / a_max), dt <= visc_coef h^2 / nu, with c_max = c0 (rho_max/rho0)^((gamma-1)/2).
+The cells are (2h + skin) / reach wide; the half-step motion must stay within skin/2 (checked), so a
+pair closer than 2h at the predicted positions is always found from the sorted ones.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+
+import numpy as np
+
+from . import kernels as K
+from .domain import SerialDomain
+from .params import DENSITY_DIFFUSION, SPHParams, estimate_c0
+from .state import ParticleState, Workspace
+
+log = logging.getLogger("solvers.sph")
+PARALLEL_MIN = 20000  # particles from which threads pay off
+
+
+class SPHError(ValueError):
+    """A run that cannot go on (blow-up, violated time-step condition); the message says where."""
+
+
+class Simulation:
+    """Particles, parameters and clock of one rank.
+
+    ``attrs`` are the particle file's attributes (dx, h, rho0, c0, dim, gravity, domain_min/max).
+    """
+
+    def __init__(self, state: ParticleState, attrs: dict, params: SPHParams | None = None,
+                 domain=None, source: str = "particles"):
+        self.state = state
+        self.attrs = dict(attrs)
+        self.params = params or SPHParams()
+        self.domain = domain or SerialDomain()
+        self.source = source
+        a = self.attrs
+        self.dim = int(a["dim"])
+        self.dx = float(a["dx"])
+        self.h = float(a["h"])
+        self.rho0 = float(a["rho0"])
+        self.gravity = np.asarray(a.get("gravity", [0.0, 0.0, -9.81]), dtype=np.float64).reshape(3)
+        if self.params.c0 is not None:
+            self.c0 = float(self.params.c0)
+        else:
+            self.c0 = float(a["c0"])
+        p = self.params
+        self.b_coef = self.c0 ** 2 * self.rho0 / p.gamma
+        self.sigma = K.kernel_sigma(self.h, self.dim)
+        self.cell_size = (2.0 * self.h + p.skin * self.h) / p.reach
+        self.max_speed = p.max_speed if p.max_speed is not None else self.c0
+        self.dd_mode = DENSITY_DIFFUSION[p.density_diffusion]
+        if "domain_min" in a and "domain_max" in a:
+            self.box_lo = np.asarray(a["domain_min"], dtype=np.float64).reshape(3)
+            self.box_hi = np.asarray(a["domain_max"], dtype=np.float64).reshape(3)
+        else:
+            pad = 10.0 * self.h
+            s = state
+            self.box_lo = np.array([s.x.min(), s.y.min(), s.z.min()]) - pad
+            self.box_hi = np.array([s.x.max(), s.y.max(), s.z.max()]) + pad
+            log.warning("%s: no domain_min/domain_max attributes; using the particles' bounding box "
+                        "+/- 10 h: %s .. %s", source, self.box_lo.tolist(), self.box_hi.tolist())
+        if self.dim == 2:
+            self._check_plane()
+        self.t = 0.0
+        self.step_count = 0
+        self.dt_last = float("nan")
+        self.removed = 0
+        self.removed_mass = 0.0
+        self.ws = Workspace()
+        self.grid = None
+        self._cell_start = np.zeros(0, np.int32)
+        self._fluid_before = np.zeros(0, np.int32)
+
+    def use_threads(self, threads: int | None = None) -> int:
+        """Set the numba threads for this process: ``threads``, or automatically all of
+        ``NUMBA_NUM_THREADS`` from :data:`PARALLEL_MIN` particles up and one below (launching a
+        parallel region costs more than a small case's whole loop, worse on a shared machine).
+        Results do not depend on the thread count (every particle's sums run in a fixed order)."""
+        import numba
+
+        if threads is None:
+            threads = numba.config.NUMBA_NUM_THREADS if self.state.n >= PARALLEL_MIN else 1
+        threads = max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS))
+        numba.set_num_threads(threads)
+        return threads
+
+    # ------------------------------------------------------------------ construction helpers
+    @classmethod
+    def from_particle_file(cls, path, params: SPHParams | None = None, domain=None,
+                           c0_auto: bool = False) -> "Simulation":
+        from .particle_file import read_particle_file
+
+        arrays, attrs = read_particle_file(path)
+        params = params or SPHParams()
+        est = estimate_c0(arrays, attrs.get("gravity", [0.0, 0.0, -9.81]))
+        if c0_auto:
+            params.c0 = est
+        state = ParticleState.from_arrays(arrays)
+        del arrays
+        sim = cls(state, attrs, params, domain=domain, source=str(path))
+        log.info("%s: %d particles (%d fluid), dim=%d, dx=%g m, h=%g m, c0=%g m/s "
+                 "(file %g, 10 x estimated max speed %g)", path, state.n,
+                 int(np.count_nonzero(state.kind == K.FLUID)), sim.dim, sim.dx, sim.h, sim.c0,
+                 float(attrs["c0"]), est)
+        if sim.c0 < 0.999 * est:
+            log.warning("c0=%g m/s is below 10 x the estimated maximum speed (%g m/s): expect density "
+                        "errors above 1%%", sim.c0, est)
+        return sim
+
+    def _check_plane(self):
+        s = self.state
+        if np.any(s.y != 0.0) or np.any(s.vy != 0.0) or self.gravity[1] != 0.0:
+            raise ValueError(f"{self.source}: dim=2 runs in the x-z plane: every y, vy and gravity[1] "
+                             "must be 0 -- fix the particle file")
+
+    # ------------------------------------------------------------------ cells
+    def _sort(self) -> None:
+        s = self.state
+        n = s.n
+        self.ws.ensure(n)
+        cs = self.cell_size
+        lo = np.array([s.x.min(), s.y.min(), s.z.min()])
+        hi = np.array([s.x.max(), s.y.max(), s.z.max()])
+        # snap the origin to a grid anchored at the domain box so cells do not drift step to step
+        origin = self.box_lo + np.floor((lo - self.box_lo) / cs) * cs
+        counts = np.floor((hi - origin) / cs).astype(np.int64) + 1
+        if self.dim == 2:
+            origin[1] = lo[1] - 0.5 * cs
+            counts[1] = 1
+        ncx, ncy, ncz = (int(c) for c in counts)
+        ncells = ncx * ncy * ncz
+        if ncells >= 2 ** 31 - 1:
+            raise SPHError(f"cell grid of {ncx} x {ncy} x {ncz} cells is too large -- fix: a smaller "
+                           "domain box (particles outside it are removed)")
+        if self._cell_start.shape[0] != ncells + 1:
+            self._cell_start = np.zeros(ncells + 1, np.int32)
+            self._fluid_before = np.zeros(ncells + 1, np.int32)
+        ws = self.ws
+        K.cell_indices(s.x, s.y, s.z, origin[0], origin[1], origin[2], 1.0 / cs, ncx, ncy, ncz,
+                       ws.cell)
+        K.counting_sort(ws.cell, s.kind, ncells, ws.perm, self._cell_start, self._fluid_before)
+        ws.arrays["buf"] = s.permute(ws.perm, ws.buf)
+        # same positions, now in cell order: recomputing is cheaper than a second gather buffer
+        K.cell_indices(s.x, s.y, s.z, origin[0], origin[1], origin[2], 1.0 / cs, ncx, ncy, ncz,
+                       ws.cell)
+        self.grid = (ncx, ncy, ncz)
+
+    # ------------------------------------------------------------------ rates
+    def _evaluate(self) -> None:
+        s, ws, p = self.state, self.ws, self.params
+        K.tait_pr2(s.rho, self.rho0, self.b_coef, p.gamma, ws.pr2)
+        ncx, ncy, ncz = self.grid
+        g = self.gravity
+        K.compute_rates(s.x, s.y, s.z, s.vx, s.vy, s.vz, s.rho, ws.pr2, s.mass, s.kind, s.halo,
+                        ws.cell, self._cell_start, self._fluid_before, ncx, ncy, ncz, p.reach,
+                        self.h, self.sigma, p.nu, p.xsph_eps, p.alpha, self.c0, self.dd_mode,
+                        p.delta, self.rho0, g[0], g[1], g[2],
+                        ws.ax, ws.ay, ws.az, ws.drho, ws.xsx, ws.xsy, ws.xsz)
+
+    def dt_limits(self) -> dict:
+        """The three time-step limits (s) at the current rates (global over ranks)."""
+        s, ws, p = self.state, self.ws, self.params
+        v2, a2, rmax = K.step_limits(s.vx, s.vy, s.vz, s.rho, ws.ax, ws.ay, ws.az, s.kind, s.halo)
+        v2, a2, rmax = self.domain.allreduce([v2, a2, rmax], "max")
+        vmax = math.sqrt(v2)
+        amax = math.sqrt(a2)
+        cmax = self.c0 * (max(rmax, self.rho0) / self.rho0) ** (0.5 * (p.gamma - 1.0))
+        lim = {"cfl": p.cfl * self.h / (cmax + vmax),
+               "force": p.force_coef * math.sqrt(self.h / amax) if amax > 0 else math.inf,
+               "viscous": p.visc_coef * self.h ** 2 / p.nu if p.nu > 0 else math.inf}
+        return lim
+
+    def _choose_dt(self) -> float:
+        lim = self.dt_limits()
+        dtmin = min(lim.values())
+        if self.params.dt is None:
+            return dtmin
+        dt = self.params.dt
+        if dt > dtmin * (1.0 + 1e-12):
+            which = min(lim, key=lim.get)
+            raise SPHError(f"step {self.step_count}, t={self.t:.6g} s: fixed dt={dt:g} s violates the "
+                           f"{which} condition (dt <= {lim[which]:.4g} s; limits {fmt_limits(lim)}) "
+                           "-- fix: a smaller --dt, or an adaptive step (omit --dt)")
+        return dt
+
+    # ------------------------------------------------------------------ one step
+    def step(self) -> float:
+        """Advance one time step; returns dt. Raises :class:`SPHError` on a blow-up."""
+        s = self.state
+        self.domain.migrate(s)
+        self.domain.exchange_halos(s, refresh=False)
+        self._sort()
+        s = self.state
+        ws = self.ws
+        self._evaluate()
+        dt = self._choose_dt()
+        d2 = K.predictor(dt, s.x, s.y, s.z, s.vx, s.vy, s.vz, s.rho, s.kind, s.halo,
+                         ws.x0, ws.y0, ws.z0, ws.vx0, ws.vy0, ws.vz0, ws.rho0,
+                         ws.ax, ws.ay, ws.az, ws.drho, ws.xsx, ws.xsy, ws.xsz)
+        d2 = float(self.domain.allreduce([d2], "max")[0])
+        if 2.0 * math.sqrt(d2) > self.params.skin * self.h:
+            raise SPHError(f"step {self.step_count}, t={self.t:.6g} s: a particle moved "
+                           f"{math.sqrt(d2):.3g} m in half a step, more than half the cell skin "
+                           f"({0.5 * self.params.skin * self.h:.3g} m) -- fix: a smaller dt")
+        self.domain.exchange_halos(s, refresh=True)
+        self._evaluate()
+        K.corrector(dt, s.x, s.y, s.z, s.vx, s.vy, s.vz, s.rho, s.kind, s.halo,
+                    ws.x0, ws.y0, ws.z0, ws.vx0, ws.vy0, ws.vz0, ws.rho0,
+                    ws.ax, ws.ay, ws.az, ws.drho, ws.xsx, ws.xsy, ws.xsz)
+        self.t += dt
+        self.step_count += 1
+        self.dt_last = dt
+        self._remove_outside()
+        self.check()
+        return dt
+
+    def _remove_outside(self) -> None:
+        s = self.state
+        flag = np.empty(s.n, np.int8)
+        lo, hi = self.box_lo, self.box_hi
+        cnt = K.outside_box(s.x, s.y, s.z, s.kind, s.halo, lo[0], lo[1], lo[2], hi[0], hi[1], hi[2],
+                            flag)
+        if cnt:
+            out = flag.astype(bool)
+            first = int(np.flatnonzero(out)[0])
+            if self.removed == 0:
+                log.info("step %d, t=%.6g s: first fluid particle leaves the domain box (pid %d at "
+                         "%s); such particles are removed and counted", self.step_count, self.t,
+                         int(s.pid[first]), fmt_pos(s, first))
+            self.removed += cnt
+            self.removed_mass += float(s.mass[out].sum())
+            s.keep(~out)
+
+    def check(self) -> None:
+        """Stop on NaN, runaway speed or density outside the band (message: step, particle, where)."""
+        s = self.state
+        lo, hi = self.params.rho_band
+        i = K.first_bad(s.x, s.y, s.z, s.vx, s.vy, s.vz, s.rho, s.kind, s.halo,
+                        self.max_speed ** 2, lo * self.rho0, hi * self.rho0)
+        if i < 0:
+            return
+        kind = "fluid" if s.kind[i] == K.FLUID else "boundary"
+        vals = np.array([s.x[i], s.y[i], s.z[i], s.vx[i], s.vy[i], s.vz[i], s.rho[i]])
+        speed = math.sqrt(s.vx[i] ** 2 + s.vy[i] ** 2 + s.vz[i] ** 2)
+        if not np.all(np.isfinite(vals)):
+            what = "a non-finite position, velocity or density"
+        elif not lo * self.rho0 <= s.rho[i] <= hi * self.rho0:
+            what = (f"density {s.rho[i]:.6g} kg/m^3 outside the band [{lo * self.rho0:g}, "
+                    f"{hi * self.rho0:g}]")
+        else:
+            what = f"speed {speed:.4g} m/s above the limit {self.max_speed:.4g} m/s"
+        raise SPHError(f"step {self.step_count}, t={self.t:.6g} s: {kind} particle {int(s.pid[i])} "
+                       f"at {fmt_pos(s, i)} m has {what} -- the run is unstable; fix: a smaller dt "
+                       "or cfl, a larger c0, or check the particle file near that point")
+
+    # ------------------------------------------------------------------ diagnostics
+    def diagnostics(self) -> dict:
+        s = self.state
+        ke, v2, m, cnt = K.fluid_sums(s.vx, s.vy, s.vz, s.mass, s.kind, s.halo)
+        ke, m, cnt = self.domain.allreduce([ke, m, cnt], "sum")
+        v2 = float(self.domain.allreduce([v2], "max")[0])
+        return {"time": self.t, "step": self.step_count, "dt": self.dt_last,
+                "kinetic_energy": float(ke), "max_speed": math.sqrt(v2), "n_fluid": int(cnt),
+                "fluid_mass": float(m), "removed": int(self.removed),
+                "removed_mass": float(self.removed_mass)}
+
+    def pressure(self) -> np.ndarray:
+        return K.tait_pressure(self.state.rho, self.rho0, self.b_coef, self.params.gamma)
+
+    # ------------------------------------------------------------------ checkpoint state
+    def checkpoint_dict(self) -> dict:
+        d = {f"state_{k}": v for k, v in self.state.arrays().items()}
+        d.update(t=self.t, step=self.step_count, dt_last=self.dt_last, removed=self.removed,
+                 removed_mass=self.removed_mass, c0=self.c0)
+        return d
+
+    def restore_clock(self, d: dict) -> None:
+        self.t = float(d["t"])
+        self.step_count = int(d["step"])
+        self.dt_last = float(d["dt_last"])
+        self.removed = int(d["removed"])
+        self.removed_mass = float(d["removed_mass"])
+
+
+def fmt_pos(s: ParticleState, i: int) -> str:
+    return f"({s.x[i]:.6g}, {s.y[i]:.6g}, {s.z[i]:.6g})"
+
+
+def fmt_limits(lim: dict) -> str:
+    return ", ".join(f"{k} {v:.4g} s" for k, v in lim.items())

@@ -10,13 +10,20 @@ and a CSV table of the flow around each building.
 Method (a contract: the gauges, the difference layer and the figures rely on it)
 -------------------------------------------------------------------------------
 1. **Columns.** Fluid particles are binned into square columns of side ``b`` (``bin_size``; default
-   ``max(particle spacing, grid spacing)``; ``b`` smaller than the particle spacing is refused because
-   columns would alternate between full and empty). Column edges lie at ``x0 - g/2 + i b`` and
-   ``y0 - g/2 + j b`` (``x0, y0``: the grid's first vertex, ``g``: grid spacing), so that when ``b``
-   is a multiple of ``g`` every column holds exactly ``(b/g)^2`` grid vertices and no vertex lies on
-   a column edge. Particles outside the grid's cell extent are ignored (counted in the log).
-   In a 2D run (``dim = 2``, the x-z plane) the columns are strips along x over the whole grid and
-   the result is the same on every grid row.
+   ``max(2 x particle spacing, grid spacing)``; ``b`` smaller than the particle spacing is refused
+   because columns would alternate between full and empty). Column edges lie at ``x0 - g/2 + i b``
+   and ``y0 - g/2 + j b`` (``x0, y0``: the grid's first vertex, ``g``: grid spacing), so that when
+   ``b`` is a multiple of ``g`` every column holds exactly ``(b/g)^2`` grid vertices, no vertex lies
+   on a column edge, and the particle lattice of the city model (columns at grid vertices) sits
+   inside the columns, not on their edges. Particles outside the grid's cell extent are ignored
+   (counted in the log). In a 2D run (``dim = 2``, the x-z plane) the columns are strips along x over
+   the whole grid and the result is the same on every grid row.
+   Why 2 spacings: the depth of a column is quantised to one particle, ``s^3 / b^2`` (``s`` for
+   ``b = s``, ``s/4`` for ``b = 2s``), and once the lattice disorders a column of one spacing holds
+   one or two particles more or fewer than the water above it: in the 2D dam break of
+   tests/test_inundation_dambreak.py (20 layers) ``b = s`` gives a maximum depth 10 % too high at the
+   back wall, ``b = 2s`` 0.5 %. Two spacings are still within the kernel support ``2h = 2.6 s``, the
+   resolution of the SPH solution itself.
 2. **Attached water (spray filter).** A column's base is the highest ``surface`` (ground plus building
    height of the case) over the grid vertices in the column (a column without a vertex takes the vertex
    nearest to its centre). Its particles are sorted by height; the lowest one counts only when it is at
@@ -83,7 +90,7 @@ class Settings:
     """Settings of the method (module docstring); ``None`` means the documented default."""
 
     wet_threshold: float = 0.1                  # m
-    bin_size: float | None = None               # m; None: max(particle spacing, grid spacing)
+    bin_size: float | None = None               # m; None: max(2 particle spacings, grid spacing)
     contiguity_gap: float | None = None         # m; None: 2 h of the run
     arrival_interpolation: str = "linear"       # "linear" | "frame"
 
@@ -389,7 +396,7 @@ class Accumulator:
 
 
 def resolve_bin_size(settings: Settings, frame: Frame, spec: GridSpec, source="config products") -> float:
-    b = settings.bin_size if settings.bin_size is not None else max(frame.dx, spec.dx)
+    b = settings.bin_size if settings.bin_size is not None else max(2.0 * frame.dx, spec.dx)
     if b < frame.dx * (1 - 1e-9):
         raise CCDError(source, f"bin_size={b} m is smaller than the particle spacing {frame.dx} m "
                        f"({frame.path})", fix="use a bin_size >= the particle spacing, or null")

@@ -31,7 +31,8 @@ def test_gauges_inside_and_outside_the_water(tmp_path):
     The dry gauge reads 0 throughout. CSV and netCDF hold the same numbers."""
     sph, parts, (ep, shp, bg), frames, fronts = setup(tmp_path)
     out_csv, out_nc = tmp_path / "g.csv", tmp_path / "g.nc"
-    extract_gauges(sph, parts, ep, bg, GAUGES, Settings(), out_csv, out_nc, case="test")
+    extract_gauges(sph, parts, ep, bg, GAUGES, Settings(bin_size=2.0), out_csv, out_nc,
+                   case="test")
     times = np.array([f[0] for f in frames])
     wet = fronts - 0.5 * S >= 1005.5
     assert times[np.argmax(wet)] == 2.0
@@ -56,7 +57,7 @@ def test_gauges_inside_and_outside_the_water(tmp_path):
         assert float(r["depth_m"]) == pytest.approx(float(ds["depth"].sel(gauge=r["gauge"])[k]))
         assert float(r["speed_m_s"]) == pytest.approx(float(ds["speed"].sel(gauge=r["gauge"])[k]))
     # the gauge's maximum equals the inundation map at the vertex sharing its column (1007, 2010)
-    grid, _ = run_map(tmp_path, sph, parts, (ep, shp, bg))
+    grid, _ = run_map(tmp_path, sph, parts, (ep, shp, bg), Settings(bin_size=2.0))
     assert float(grid["max_depth"].sel(x=1007.0, y=2010.0)) == pytest.approx(
         float(ds["depth"].sel(gauge="wet").max()))
 

@@ -2,9 +2,9 @@
 known answers. Frames are written by the solver's own FrameWriter (solvers/sph/output.py), so a change
 of the frame format breaks these tests rather than the pipeline.
 
-Geometry used throughout: a 1 m CCD grid, particles on a 2 m lattice (the default scenario's ratio),
-so the default bin is 2 m and every column holds 2 x 2 grid vertices and, for a lattice block, exactly
-one particle column.
+Geometry used throughout: a 1 m CCD grid, particles on a 2 m lattice (the default scenario's ratio).
+The default bin is then 4 m (2 spacings: 4 x 4 grid vertices and 2 x 2 particle columns per column);
+tests that count particle columns at a front use bins of 2 m (one particle column each).
 """
 
 import csv
@@ -250,7 +250,7 @@ def test_moving_front_arrival_max_depth_and_speed(tmp_path, mode):
     ds, _ = run_map(tmp_path, sph, parts, write_base(tmp_path, buildings=[box(1035.5, 2015.5,
                                                                               1038.5, 2018.5)],
                                                      heights=[3.0]),
-                    Settings(wet_threshold=0.5, arrival_interpolation=mode))
+                    Settings(wet_threshold=0.5, bin_size=2.0, arrival_interpolation=mode))
     x = ds["x"].values
     arr = ds["arrival_time"].values[5]           # a row away from the far building
     dmax = ds["max_depth"].values[5]
@@ -298,7 +298,7 @@ def test_output_grid_contract(tmp_path):
     assert np.isnan(ds["arrival_time"].values).any() and np.isfinite(ds["arrival_time"].values).any()
     assert "NaN" in ds["arrival_time"].attrs["comment"]
     assert "rule=map_inundation" in ds.attrs["history"]
-    assert ds.attrs["n_frames"] == 3 and ds.attrs["bin_size_m"] == 2.0
+    assert ds.attrs["n_frames"] == 3 and ds.attrs["bin_size_m"] == 4.0     # default: 2 particle spacings
     assert ds.attrs["contiguity_gap_m"] == pytest.approx(2 * H_SMOOTH)
     import netCDF4
     with netCDF4.Dataset(tmp_path / "inundation_test.nc") as nc:
@@ -339,7 +339,7 @@ def test_building_ring_statistics(tmp_path):
     sph = write_frames(tmp_path / "sph", frames)
     parts = write_particles(tmp_path / "p.nc", x.size, RHO0 * S ** 3)
     base = write_base(tmp_path, buildings=[A, B, C], heights=[8.0, 5.0, 4.0])
-    ds, rows = run_map(tmp_path, sph, parts, base, ring=2.0)
+    ds, rows = run_map(tmp_path, sph, parts, base, Settings(bin_size=2.0), ring=2.0)
     a, b, c = rows[1], rows[2], rows[3]
     assert int(a["n_cells"]) == 50
     assert float(a["max_depth_m"]) == pytest.approx(4.0, rel=1e-6)
@@ -348,7 +348,7 @@ def test_building_ring_statistics(tmp_path):
     assert int(b["n_cells"]) > 0 and float(b["max_depth_m"]) == 0.0 and b["arrival_time_s"] == ""
     assert c["arrival_time_s"] == "" and float(c["max_speed_m_s"]) == 0.0
     # a ring narrower than half a cell may hold no vertex: empty values, not an error
-    _, rows2 = run_map(tmp_path, sph, parts, base, ring=0.2)
+    _, rows2 = run_map(tmp_path, sph, parts, base, Settings(bin_size=2.0), ring=0.2)
     assert int(rows2[1]["n_cells"]) == 0 and rows2[1]["max_depth_m"] == ""
 
 

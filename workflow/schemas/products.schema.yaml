@@ -18,7 +18,7 @@ properties:
         type: [number, "null"]
         exclusiveMinimum: 0
         default: null
-        description: "side of the square columns the fluid particles are binned into (m); at least the particle spacing; null: max(particle spacing, grid spacing)"
+        description: "side of the square columns the fluid particles are binned into (m); at least the particle spacing; null: max(2 x particle spacing, grid spacing) (depth quantum s/4, see scripts/map_inundation.py)"
       contiguity_gap:
         type: [number, "null"]
         exclusiveMinimum: 0

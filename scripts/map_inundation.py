@@ -55,7 +55,8 @@ Buildings. For each building (``bid``; the parts of a multi-part building togeth
 over the grid vertices in the ring that are not covered by any building of the case (``building_id``
 of the rasterised layer = -1): ``max_depth_m`` and ``max_speed_m_s`` (maxima), ``arrival_time_s``
 (the earliest arrival; empty where the ring is never wet) and ``n_cells`` (0: no free vertex in the
-ring; the values are then empty).
+ring; the values are then empty), with the building's ``height_m`` and, in a layer that has it (the
+damaged case), ``collapsed`` (0/1) copied from the SHAPE layer.
 
 Frames are read one at a time (memory of one frame plus the column arrays).
 """
@@ -79,7 +80,7 @@ log = logging.getLogger("map_inundation")
 
 FRAME_VARIABLES = ("x", "y", "z", "vx", "vy", "rho")
 ARRIVAL_MODES = ("linear", "frame")
-BUILDING_COLUMNS = ("bid", "n_cells", "max_depth_m", "max_speed_m_s", "arrival_time_s")
+BUILDING_COLUMNS = ("bid", "n_cells", "max_depth_m", "max_speed_m_s", "arrival_time_s", "height_m")
 METHOD_TEXT = ("volume depth sum(m/rho)/b^2 of particles contiguous from the column base (gaps <= "
                "contiguity_gap); mass-weighted horizontal speed; grid vertex = containing column; "
                "max over frames; arrival = first time depth > wet_threshold")
@@ -481,18 +482,23 @@ def building_statistics(layer, spec: GridSpec, max_depth, max_speed, arrival, bu
     if not ring_width > 0:
         raise CCDError("config products", f"building_ring_width={ring_width} must be positive (m)")
     bids = np.asarray(layer.attrs["bid"]).astype(np.int64)
+    heights = np.asarray(layer.attrs["height"], float)
+    collapsed = layer.attrs.get("collapsed")
     free = np.asarray(building_id) < 0
     x, y = spec.x, spec.y
     rows = []
     for bid in np.unique(bids):
-        parts = [layer.geometries[i] for i in np.flatnonzero(bids == bid)]
+        idx = np.flatnonzero(bids == bid)
+        parts = [layer.geometries[i] for i in idx]
         foot = shapely.union_all(parts)
         ring = foot.buffer(ring_width).difference(foot)
         xmin, ymin, xmax, ymax = ring.bounds
         i0, i1 = int(np.searchsorted(x, xmin, "left")), int(np.searchsorted(x, xmax, "right"))
         j0, j1 = int(np.searchsorted(y, ymin, "left")), int(np.searchsorted(y, ymax, "right"))
         row = {"bid": int(bid), "n_cells": 0, "max_depth_m": math.nan, "max_speed_m_s": math.nan,
-               "arrival_time_s": math.nan}
+               "arrival_time_s": math.nan, "height_m": float(heights[idx].max())}
+        if collapsed is not None:
+            row["collapsed"] = int(bool(np.asarray(collapsed)[idx].any()))
         if i1 > i0 and j1 > j0:
             X, Y = np.meshgrid(x[i0:i1], y[j0:j1])
             sel = shapely.contains_xy(ring, X, Y) & free[j0:j1, i0:i1]
@@ -508,14 +514,16 @@ def building_statistics(layer, spec: GridSpec, max_depth, max_speed, arrival, bu
 
 
 def write_building_csv(path, rows: list[dict]) -> Path:
-    """CSV keyed by bid (columns :data:`BUILDING_COLUMNS`; empty cell = no value), atomically."""
+    """CSV keyed by bid (columns :data:`BUILDING_COLUMNS`, then ``collapsed`` where known; empty
+    cell = no value), atomically."""
     path = Path(path)
+    columns = BUILDING_COLUMNS + (("collapsed",) if rows and "collapsed" in rows[0] else ())
     with atomic_path(path) as tmp:
         with open(tmp, "w", newline="") as f:
             w = csv.writer(f)
-            w.writerow(BUILDING_COLUMNS)
+            w.writerow(columns)
             for r in rows:
-                w.writerow([_fmt(r[c]) for c in BUILDING_COLUMNS])
+                w.writerow([_fmt(r[c]) for c in columns])
     return path
 
 

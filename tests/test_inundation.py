@@ -347,6 +347,8 @@ def test_building_ring_statistics(tmp_path):
     assert float(a["arrival_time_s"]) == 0.0
     assert int(b["n_cells"]) > 0 and float(b["max_depth_m"]) == 0.0 and b["arrival_time_s"] == ""
     assert c["arrival_time_s"] == "" and float(c["max_speed_m_s"]) == 0.0
+    assert [float(r["height_m"]) for r in (a, b, c)] == [8.0, 5.0, 4.0]
+    assert "collapsed" not in a               # the intact layer has no damage attributes
     # a ring narrower than half a cell may hold no vertex: empty values, not an error
     _, rows2 = run_map(tmp_path, sph, parts, base, Settings(bin_size=2.0), ring=0.2)
     assert int(rows2[1]["n_cells"]) == 0 and rows2[1]["max_depth_m"] == ""
@@ -429,3 +431,31 @@ def test_products_schema_defaults(root):
     bad = dict(cfg, products={"wet_treshold": 0.2})
     with pytest.raises(CCDError, match="did you mean 'wet_threshold'"):
         validate_config(bad)
+
+
+def test_building_table_carries_collapse_flag(tmp_path):
+    """In the damaged case the layer has `collapsed`: the table copies it (a building of two parts
+    is one row, collapsed when any part is) and the ring is that of the union of the parts."""
+    from scripts.map_inundation import building_statistics, write_building_csv
+
+    spec = GridSpec(X0, Y0, 1.0, 11, 11)
+    parts = [box(1002.5, 2002.5, 1004.5, 2007.5), box(1004.5, 2002.5, 1007.5, 2004.5)]
+    layer = BuildingLayer(parts, {"bid": np.array([7, 7]), "height": np.array([3.0, 5.0]),
+                                  "collapsed": np.array([False, True])}, resolve_crs(CRS))
+    depth = np.zeros((11, 11))
+    depth[:, 1] = 1.5                     # water only along x = 1001 (in the ring of the left part)
+    bid = np.full((11, 11), -1)
+    rows = building_statistics(layer, spec, depth, depth, np.where(depth > 0, 3.0, np.nan), bid, 2.0)
+    assert len(rows) == 1
+    r = rows[0]
+    assert (r["bid"], r["collapsed"], r["height_m"]) == (7, 1, 5.0)
+    assert r["max_depth_m"] == 1.5 and r["arrival_time_s"] == 3.0
+    # the union's ring: no vertex inside either part counts, e.g. (1005, 2003) of the second part
+    import shapely
+    ring = shapely.union_all(parts).buffer(2.0).difference(shapely.union_all(parts))
+    X, Y = np.meshgrid(spec.x, spec.y)
+    assert r["n_cells"] == int(shapely.contains_xy(ring, X, Y).sum())
+    assert not shapely.contains_xy(ring, 1005.0, 2003.0)
+    write_building_csv(tmp_path / "b.csv", rows)
+    head = (tmp_path / "b.csv").read_text().splitlines()[0]
+    assert head == "bid,n_cells,max_depth_m,max_speed_m_s,arrival_time_s,height_m,collapsed"

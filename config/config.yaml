@@ -28,3 +28,13 @@ tsunami:
   water: {level: 30.0}
   initial_velocity: [0.0, -5.0, 0.0]
   side_walls: [north]
+
+# Products back into CCD: time series at the five observation points of the Merewether data set
+# (data/merewether/ObservationPoints.csv, IDs 0-4; stages observed in the 2007 flood).
+products:
+  gauges:
+    - {name: obs0, x: 382424.400, y: 6354478.333}
+    - {name: obs1, x: 382509.714, y: 6354548.221}
+    - {name: obs2, x: 382339.416, y: 6354297.837}
+    - {name: obs3, x: 382354.610, y: 6354365.208}
+    - {name: obs4, x: 382373.515, y: 6354387.837}

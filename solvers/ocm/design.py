@@ -203,14 +203,15 @@ def beam_yield_moment(at, sy, d):
 
 
 def column_yield_moment(at, b, D, N, sy, fc):
+    """Column yield moment (N m); works on scalars and numpy arrays alike."""
     ag = 3.0 * at
     Nb = 0.4 * b * D * fc
     Nmax = b * D * fc + ag * sy
-    if N > Nb:
-        return (0.8 * at * sy * D + 0.12 * b * D * D * fc) * max(Nmax - N, 0.0) / (Nmax - Nb)
-    if N >= 0:
-        return 0.8 * at * sy * D + 0.5 * N * D * (1.0 - N / (b * D * fc))
-    return max(0.8 * at * sy * D + 0.4 * N * D, 0.0)
+    high = (0.8 * at * sy * D + 0.12 * b * D * D * fc) * np.maximum(Nmax - N, 0.0) / (Nmax - Nb)
+    mid = 0.8 * at * sy * D + 0.5 * N * D * (1.0 - N / (b * D * fc))
+    low = np.maximum(0.8 * at * sy * D + 0.4 * N * D, 0.0)
+    out = np.where(N > Nb, high, np.where(N >= 0, mid, low))
+    return float(out) if np.ndim(out) == 0 else out
 
 
 def column_at_for_moment(M, b, D, N, sy, fc):
@@ -229,23 +230,23 @@ def column_at_for_moment(M, b, D, N, sy, fc):
 
 
 def sugano_alpha_y(n_ratio, pt, a_over_D, eta0, d_over_D):
-    aD = min(max(a_over_D, 2.0), 5.0)
-    return (0.043 + 1.64 * n_ratio * pt + 0.043 * aD + 0.33 * max(eta0, 0.0)) * d_over_D ** 2
+    aD = np.clip(a_over_D, 2.0, 5.0)
+    return (0.043 + 1.64 * n_ratio * pt + 0.043 * aD + 0.33 * np.maximum(eta0, 0.0)) * d_over_D ** 2
 
 
 def shear_cracking(b, d, fc, M_Qd, kc=0.72, coef=0.085):
     j = 7.0 / 8.0 * d
-    r = min(max(M_Qd, 1.0), 3.0)
+    r = np.clip(M_Qd, 1.0, 3.0)
     return coef * kc * (fc / MPA + 49.0) / (r + 1.7) * MPA * b * j
 
 
 def arakawa_shear(b, d, pt, pw, fc, swy, M_Qd, N=0.0, D=None, coef=0.068):
     j = 7.0 / 8.0 * d
-    r = min(max(M_Qd, 1.0), 3.0)
-    s0 = 0.0 if D is None else min(max(N / (b * D), 0.0) / MPA, 8.0)
+    r = min(max(M_Qd, 1.0), 3.0) if np.ndim(M_Qd) == 0 else np.clip(M_Qd, 1.0, 3.0)
+    s0 = 0.0 if D is None else np.minimum(np.maximum(N / (b * D), 0.0) / MPA, 8.0)
     fcn = fc / MPA
     q = (coef * (100.0 * pt) ** 0.23 * (fcn + 18.0) / (r + 0.12)
-         + 0.85 * math.sqrt(min(pw, 0.012) * swy / MPA) + 0.1 * s0)
+         + 0.85 * np.sqrt(np.minimum(pw, 0.012) * swy / MPA) + 0.1 * s0)
     return q * MPA * b * j
 
 
@@ -533,61 +534,58 @@ def design_building(bid, lx, ly, area, height, storeys, cfg: DesignConfig, angle
 
 def _member_properties(mem, n, xs, ys, h, Dc, Db, bb, at_col, pw_col, at_beam, pw_beam, Ncol,
                        phi_x, phi_y, cfg):
-    """Section, strength and spring properties of every member (module docstring)."""
-    nm = mem["kind"].size
+    """Section, strength and spring properties of every member (module docstring), vectorised."""
     fc, E = cfg.concrete_strength, cfg.Ec
     Gm = E / (2 * (1 + cfg.poisson))
     sy, swy = cfg.steel_yield * cfg.steel_strength_factor, cfg.stirrup_yield
     nratio = cfg.steel_modulus / E
     rz_b = max(0.0, Dc / 2 - Db / 4)
     rz_c = max(0.0, Db / 2 - Dc / 4)
-    out = {k: np.zeros(nm) for k in ("b", "D", "L", "ra", "rb", "E", "G", "I", "A", "N", "at", "pt",
-                                     "pw",
-                                     "Mc", "My", "alpha_y", "theta_y", "k_post", "Qc", "Qsu",
-                                     "ks", "gamma_u", "ka", "a_over_D")}
-    for e in range(nm):
-        k, lvl, i, j = int(mem["kind"][e]), int(mem["level"][e]), int(mem["ix"][e]), int(mem["iy"][e])
-        s = lvl - 1
-        if k == 0:
-            b, D, L, N = Dc, Dc, h, Ncol[s, i, j]
-            at, pw, phi = at_col[s], pw_col[s], 1.0
-            L0 = h - Db
-            ra, rb = (0.0 if lvl == 1 else rz_c), rz_c
-        else:
-            b, D, N = bb, Db, 0.0
-            L = (xs[i + 1] - xs[i]) if k == 1 else (ys[j + 1] - ys[j])
-            at, pw = at_beam[s, k - 1], pw_beam[s, k - 1]
-            phi = phi_y[j] if k == 1 else phi_x[i]
-            L0 = L - Dc
-            ra = rb = rz_b
-        d = D - cfg.cover
-        I = phi * b * D ** 3 / 12.0
-        A = b * D
-        pt = at / (b * d)
-        aD = (L0 / 2.0) / D
-        if k == 0:
-            Mc = cracking_moment(b, D, N, fc)
-            My = column_yield_moment(at, b, D, N, sy, fc)
-            eta = N / (b * D * fc)
-            Qsu = arakawa_shear(b, d, pt, pw, fc, swy, (L0 / 2) / d, N, D, cfg.arakawa_coefficient)
-        else:
-            Mc = cracking_moment(b, D, 0.0, fc)
-            My = beam_yield_moment(at, sy, d)
-            eta = 0.0
-            Qsu = arakawa_shear(b, d, pt, pw, fc, swy, (L0 / 2) / d, coef=cfg.arakawa_coefficient)
-        ay = sugano_alpha_y(nratio, pt, aD, eta, d / D)
-        if Mc >= My:  # very light reinforcement: crack and yield together (keep a trilinear)
-            Mc = 0.9 * My
-        Qc = min(shear_cracking(b, d, fc, (L0 / 2) / d), 0.9 * Qsu)
-        Lf = L - ra - rb  # flexible length: the elastic element between the springs
-        vals = dict(b=b, D=D, L=L, ra=ra, rb=rb, E=E, G=Gm, I=I, A=A, N=N, at=at, pt=pt, pw=pw,
-                    Mc=Mc, My=My, alpha_y=ay, theta_y=My * Lf / (6 * E * I) * (1.0 / ay - 1.0),
-                    k_post=cfg.post_yield_ratio * 6 * E * I / Lf, Qc=Qc,
-                    Qsu=Qsu, ks=Gm * A / (cfg.kappa * Lf), gamma_u=cfg.shear_ultimate_strain,
-                    ka=E * A / L if k == 0 else 0.0, a_over_D=aD)
-        for key, v in vals.items():
-            out[key][e] = v
-    return out
+    kind = mem["kind"].astype(int)
+    lvl = mem["level"].astype(int)
+    s = lvl - 1
+    i = mem["ix"].astype(int)
+    j = mem["iy"].astype(int)
+    col = kind == 0
+    bx, by = kind == 1, kind == 2
+    xs, ys = np.asarray(xs), np.asarray(ys)
+    b = np.where(col, Dc, bb)
+    D = np.where(col, Dc, Db)
+    L = np.where(col, h, 0.0)
+    L[bx] = xs[i[bx] + 1] - xs[i[bx]]
+    L[by] = ys[j[by] + 1] - ys[j[by]]
+    N = np.where(col, Ncol[s, np.minimum(i, xs.size - 1), np.minimum(j, ys.size - 1)], 0.0)
+    at = np.where(col, at_col[s], 0.0)
+    pw = np.where(col, pw_col[s], 0.0)
+    at[bx], pw[bx] = at_beam[s[bx], 0], pw_beam[s[bx], 0]
+    at[by], pw[by] = at_beam[s[by], 1], pw_beam[s[by], 1]
+    phi = np.ones(kind.size)
+    phi[bx] = phi_y[j[bx]]
+    phi[by] = phi_x[i[by]]
+    L0 = np.where(col, h - Db, L - Dc)  # clear length: shear span 2a
+    ra = np.where(col, np.where(lvl == 1, 0.0, rz_c), rz_b)
+    rb = np.where(col, rz_c, rz_b)
+    d = D - cfg.cover
+    I = phi * b * D ** 3 / 12.0
+    A = b * D
+    pt = at / (b * d)
+    aD = (L0 / 2.0) / D
+    MQd = (L0 / 2.0) / d
+    Mc = cracking_moment(b, D, N, fc)
+    My = np.where(col, column_yield_moment(at, b, D, N, sy, fc), beam_yield_moment(at, sy, d))
+    eta = np.where(col, N / (b * D * fc), 0.0)
+    Qsu = arakawa_shear(b, d, pt, pw, fc, swy, MQd, np.where(col, N, 0.0), D,
+                        cfg.arakawa_coefficient)
+    ay = sugano_alpha_y(nratio, pt, aD, eta, d / D)
+    Mc = np.where(Mc >= My, 0.9 * My, Mc)  # very light reinforcement: keep a trilinear
+    Qc = np.minimum(shear_cracking(b, d, fc, MQd), 0.9 * Qsu)
+    Lf = L - ra - rb  # flexible length: the elastic element between the springs
+    return dict(b=b, D=D, L=L, ra=ra, rb=rb, E=np.full(kind.size, E), G=np.full(kind.size, Gm),
+                I=I, A=A, N=N, at=at, pt=pt, pw=pw, Mc=Mc, My=My, alpha_y=ay,
+                theta_y=My * Lf / (6 * E * I) * (1.0 / ay - 1.0),
+                k_post=cfg.post_yield_ratio * 6 * E * I / Lf, Qc=Qc, Qsu=Qsu,
+                ks=Gm * A / (cfg.kappa * Lf), gamma_u=np.full(kind.size, cfg.shear_ultimate_strain),
+                ka=np.where(col, E * A / L, 0.0), a_over_D=aD)
 
 
 def check_design(sk: Skeleton, cfg: DesignConfig) -> dict:

@@ -29,7 +29,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import cho_factor, cho_solve
+from numba import njit
 
 
 @dataclass
@@ -105,14 +105,17 @@ def solve_frame(xs, zs, col, beam, lateral, joint_loads=None) -> FrameResult:
     nd = n + 2 * n * m
     FIX = nd
 
+    # level-major numbering (u, then v and theta of each joint) keeps the matrix banded
+    stride = 1 + 2 * m
+
     def vdof(level, j):
-        return np.where(level > 0, n + 2 * ((level - 1) * m + j), FIX)
+        return np.where(level > 0, (level - 1) * stride + 1 + 2 * j, FIX)
 
     def rdof(level, j):
-        return np.where(level > 0, n + 2 * ((level - 1) * m + j) + 1, FIX)
+        return np.where(level > 0, (level - 1) * stride + 2 + 2 * j, FIX)
 
     def udof(level):
-        return np.where(level > 0, level - 1, FIX)
+        return np.where(level > 0, (level - 1) * stride, FIX)
 
     # columns: storey i (1..n) between level i-1 and i at line j
     li, lj = np.meshgrid(np.arange(1, n + 1), np.arange(m), indexing="ij")
@@ -145,7 +148,7 @@ def solve_frame(xs, zs, col, beam, lateral, joint_loads=None) -> FrameResult:
     for Ke, de in ((Kc, dc), (Kb, db)):
         np.add.at(K, (de[:, :, None], de[:, None, :]), Ke)
     P = np.zeros((nd + 1, ncase))
-    P[:n] += lateral
+    P[udof(np.arange(1, n + 1))] += lateral
     fef = np.zeros((Lb.size, 6, ncase))     # at the nodes
     fefx = np.zeros((Lb.size, 4, ncase))    # at the ends of the flexible part (v, M, v, M)
     if "q" in beam:
@@ -165,13 +168,12 @@ def solve_frame(xs, zs, col, beam, lateral, joint_loads=None) -> FrameResult:
         jl = np.asarray(joint_loads, float).reshape(n, m, -1) * np.ones((1, 1, ncase))
         for lev in range(1, n + 1):
             P[vdof(lev, np.arange(m))] -= jl[lev - 1]
-    Kf = K[:nd, :nd]
+    Kf = np.ascontiguousarray(K[:nd, :nd])
     X = np.zeros((nd + 1, ncase))
-    try:  # symmetric positive definite for a stable frame
-        X[:nd] = cho_solve(cho_factor(Kf, check_finite=False), P[:nd], check_finite=False)
-    except np.linalg.LinAlgError:
+    X[:nd] = P[:nd]
+    if not _band_cholesky_solve(Kf, X[:nd], 4 * m + 2):
         raise ValueError("frame stiffness matrix is not positive definite (an unstable frame: "
-                         "check member stiffnesses)") from None
+                         "check member stiffnesses)")
     # member end forces: moments at the ends of the flexible parts (where the springs are)
     qc = np.einsum("ij,ejc->eic", _TCOL, X[dc])
     fc = np.einsum("eij,ejc->eic", Kc_loc, qc)
@@ -185,4 +187,37 @@ def solve_frame(xs, zs, col, beam, lateral, joint_loads=None) -> FrameResult:
     col_n = (-fc[:, 3]).reshape(n, m, ncase)  # axial force at the top, compression positive
     beam_m = mb.reshape(n, m - 1, 2, ncase)
     beam_v = np.stack([fb[:, 1], fb[:, 4]], axis=1).reshape(n, m - 1, 2, ncase)
-    return FrameResult(X[:n], col_m, col_v, col_n, beam_m, beam_v)
+    return FrameResult(X[udof(np.arange(1, n + 1))], col_m, col_v, col_n, beam_m, beam_v)
+
+
+@njit(cache=True)
+def _band_cholesky_solve(K, B, bw):
+    """Solve K X = B in place (B overwritten) for a symmetric positive definite K whose nonzeros
+    lie within ``bw`` of the diagonal (Cholesky on the band; no BLAS threads). False if not SPD."""
+    n = K.shape[0]
+    for j in range(n):
+        i0 = max(0, j - bw)
+        s = K[j, j]
+        for k in range(i0, j):
+            s -= K[j, k] * K[j, k]
+        if s <= 0.0:
+            return False
+        d = np.sqrt(s)
+        K[j, j] = d
+        for i in range(j + 1, min(n, j + bw + 1)):
+            t = K[i, j]
+            for k in range(max(0, i - bw), j):
+                t -= K[i, k] * K[j, k]
+            K[i, j] = t / d
+    for c in range(B.shape[1]):
+        for i in range(n):
+            t = B[i, c]
+            for k in range(max(0, i - bw), i):
+                t -= K[i, k] * B[k, c]
+            B[i, c] = t / K[i, i]
+        for i in range(n - 1, -1, -1):
+            t = B[i, c]
+            for k in range(i + 1, min(n, i + bw + 1)):
+                t -= K[k, i] * B[k, c]
+            B[i, c] = t / K[i, i]
+    return True

@@ -34,19 +34,20 @@ NCOUNT = 3
 
 
 @njit(cache=True)
-def _storey_force(pb, pss, sb, ss, scr_b, scr_s, delta, x0, fscale):
-    """Composite storey: returns (Q, k_t, x) for storey drift ``delta`` from committed states.
+def _storey_force(pb, pss, sb, ss, tb, ts, delta, x0, fscale):
+    """Composite storey: returns (Q, k_t, x) for storey drift ``delta`` from committed states
+    ``sb, ss``; the trial states at the solution are left in ``tb, ts``.
 
     ``x`` is the flexural part of the drift; ``x0`` the starting guess.
     """
     if pss[0] <= 0.0:  # rigid shear spring: flexural spring alone
-        scr_b[:] = sb
-        q = walk(pb, scr_b, delta)
-        return q, scr_b[KT], delta
+        tb[:] = sb
+        q = walk(pb, tb, delta)
+        return q, tb[KT], delta
     if pb[0] <= 0.0:
-        scr_s[:] = ss
-        q = walk(pss, scr_s, delta)
-        return q, scr_s[KT], 0.0
+        ts[:] = ss
+        q = walk(pss, ts, delta)
+        return q, ts[KT], 0.0
     x = x0
     lo = -1.0e300
     hi = 1.0e300
@@ -54,12 +55,12 @@ def _storey_force(pb, pss, sb, ss, scr_b, scr_s, delta, x0, fscale):
     kb = 1.0
     ks = 1.0
     for it in range(60):
-        scr_b[:] = sb
-        qb = walk(pb, scr_b, x)
-        kb = scr_b[KT]
-        scr_s[:] = ss
-        qs = walk(pss, scr_s, delta - x)
-        ks = scr_s[KT]
+        tb[:] = sb
+        qb = walk(pb, tb, x)
+        kb = tb[KT]
+        ts[:] = ss
+        qs = walk(pss, ts, delta - x)
+        ks = ts[KT]
         r = qb - qs
         if abs(r) <= 1e-12 * fscale:
             break
@@ -71,58 +72,57 @@ def _storey_force(pb, pss, sb, ss, scr_b, scr_s, delta, x0, fscale):
         if it > 20 or xn <= lo or xn >= hi:
             if lo > -1.0e299 and hi < 1.0e299:
                 xn = 0.5 * (lo + hi)
-        if xn == x:
+        if xn == x or it == 59:
             break
         x = xn
     return qb, kb * ks / (kb + ks), x
 
 
 @njit(cache=True)
-def _chain_forces(n, so, dirn, u, spb, sps, stb, sts, scr_b, scr_s, xb, geo, fscale, q, kt):
+def _chain_forces(n, so, dirn, u, spb, sps, stb, sts, tsb, tss, xb, dl, rs, geo, fscale, q, kt):
     """State determination of one chain: storey shears ``q`` and tangents ``kt`` at ``u``."""
     prev = 0.0
     for i in range(n):
         j = so + i
         delta = u[i] - prev
         prev = u[i]
+        # starting guess of the series split from the last evaluation's tangents
+        x0 = xb[j, dirn] + (delta - dl[j, dirn]) * rs[j, dirn]
         qi, ki, x = _storey_force(spb[j, dirn], sps[j, dirn], stb[j, dirn], sts[j, dirn],
-                                  scr_b, scr_s, delta, xb[j, dirn], fscale)
+                                  tsb[j, dirn], tss[j, dirn], delta, x0, fscale)
         xb[j, dirn] = x
+        dl[j, dirn] = delta
+        if sps[j, dirn][0] > 0.0 and spb[j, dirn][0] > 0.0:
+            rs[j, dirn] = tss[j, dirn][KT] / (tsb[j, dirn][KT] + tss[j, dirn][KT])
         q[i] = qi - geo[j] * delta
         kt[i] = ki - geo[j]
 
 
 @njit(cache=True)
-def _commit_chain(n, so, dirn, u, spb, sps, stb, sts, xb):
-    prev = 0.0
-    for i in range(n):
-        j = so + i
-        delta = u[i] - prev
-        prev = u[i]
-        if sps[j, dirn][0] <= 0.0:
-            walk(spb[j, dirn], stb[j, dirn], delta)
-        elif spb[j, dirn][0] <= 0.0:
-            walk(sps[j, dirn], sts[j, dirn], delta)
-        else:
-            walk(spb[j, dirn], stb[j, dirn], xb[j, dirn])
-            walk(sps[j, dirn], sts[j, dirn], delta - xb[j, dirn])
-
-
-@njit(cache=True)
-def _newmark_step(n, so, fo, dirn, dt, ag1, mass, cm, ck, spb, sps, stb, sts, xb, geo,
-                  u, v, a, un, vn, an, ut, q, kt, rr, dg, lo, up, cp, dp, scr_b, scr_s,
+def _newmark_step(n, so, dirn, dt, ag1, mass, cm, ck, spb, sps, stb, sts, tsb, tss, xb, dl, rs,
+                  qcm, kcm, geo, u, v, a, un, vn, an, ut, q, kt, rr, dg, lo, up, cp, dp,
                   fscale, tol, max_iter):
-    """One Newmark step of one chain; (u, v, a) committed in/out. Returns True if converged."""
+    """One Newmark step of one chain; (u, v, a) committed in/out. Returns True if converged.
+
+    Iteration 0 starts from ``u_n`` with the committed storey forces and tangents (no state
+    determination); every later iteration evaluates the springs at the new trial displacements.
+    """
     c1 = 4.0 / (dt * dt)
     c2 = 2.0 / dt
     for i in range(n):
-        un[i] = u[fo + i, dirn]
-        vn[i] = v[fo + i, dirn]
-        an[i] = a[fo + i, dirn]
-        ut[i] = un[i] + dt * vn[i]  # predictor
+        un[i] = u[so + i, dirn]
+        vn[i] = v[so + i, dirn]
+        an[i] = a[so + i, dirn]
+        ut[i] = un[i]
+        q[i] = qcm[so + i, dirn]
+        kt[i] = kcm[so + i, dirn]
     converged = False
-    for it in range(max_iter):
-        _chain_forces(n, so, dirn, ut, spb, sps, stb, sts, scr_b, scr_s, xb, geo, fscale, q, kt)
+    evaluated = False
+    for it in range(max_iter + 1):
+        if it > 0:
+            _chain_forces(n, so, dirn, ut, spb, sps, stb, sts, tsb, tss, xb, dl, rs, geo, fscale,
+                          q, kt)
+            evaluated = True
         rmax = 0.0
         for i in range(n):
             j = so + i
@@ -149,6 +149,8 @@ def _newmark_step(n, so, fo, dirn, dt, ag1, mass, cm, ck, spb, sps, stb, sts, xb
         if rmax <= tol * fscale:
             converged = True
             break
+        if it == max_iter:
+            break
         # Thomas algorithm
         cp[0] = up[0] / dg[0]
         dp[0] = rr[0] / dg[0]
@@ -162,26 +164,33 @@ def _newmark_step(n, so, fo, dirn, dt, ag1, mass, cm, ck, spb, sps, stb, sts, xb
             ut[i] += dp[i]
     if not converged:
         return False
-    _commit_chain(n, so, dirn, ut, spb, sps, stb, sts, xb)
     for i in range(n):
-        u[fo + i, dirn] = ut[i]
-        a[fo + i, dirn] = c1 * (ut[i] - un[i]) - 2.0 * c2 * vn[i] - an[i]
-        v[fo + i, dirn] = c2 * (ut[i] - un[i]) - vn[i]
+        j = so + i
+        if evaluated:  # commit the trial spring states of the last evaluation
+            stb[j, dirn, :] = tsb[j, dirn, :]
+            sts[j, dirn, :] = tss[j, dirn, :]
+            qcm[j, dirn] = q[i]
+            kcm[j, dirn] = kt[i]
+        u[j, dirn] = ut[i]
+        a[j, dirn] = c1 * (ut[i] - un[i]) - 2.0 * c2 * vn[i] - an[i]
+        v[j, dirn] = c2 * (ut[i] - un[i]) - vn[i]
     return True
 
 
 @njit(parallel=True, cache=True)
 def run_window(k0, k1, ag_e, ag_n, dt_rec, nsub, max_level, tol, max_iter, dec,
                s_off, cos_t, sin_t, mass, height, geo, cm, ck, fscale,
-               spb, sps, stb, sts, xb, u, v, a,
+               spb, sps, stb, sts, tsb, tss, xb, dl, rs, qcm, kcm, u, v, a,
                hist, drift_max, drift_dir_max, roof_max, roof_dir_max, t_peak, u_peak, counts):
     """Advance every building from record step ``k0`` to ``k1`` (see module docstring).
 
     Shapes: storeys are indexed globally ``j`` (building b owns ``s_off[b]:s_off[b+1]``); floors
     share the storey index (floor i is the top of storey i). ``spb/sps`` (nj, 2, 6) flexural/shear
-    spring parameters per direction, ``stb/sts`` (nj, 2, NSTATE) their committed states, ``xb``
-    (nj, 2) flexural part of the drift, ``u v a`` (nj, 2) relative floor motion in building axes,
-    ``hist`` (nj, 2, nout) floor displacements in CRS axes (east, north) every ``dec`` record steps,
+    spring parameters per direction, ``stb/sts`` (nj, 2, NSTATE) their committed states and
+    ``tsb/tss`` trial states, ``xb`` (nj, 2) flexural part of the drift at the last evaluation,
+    ``dl`` its drift, ``rs`` its series split ratio, ``qcm/kcm`` (nj, 2) committed storey shear and
+    tangent (with P-Delta), ``u v a`` (nj, 2) relative floor motion in building axes, ``hist``
+    (nj, 2, nout) floor displacements in CRS axes (east, north) every ``dec`` record steps,
     ``drift_max`` (nj) max vector storey drift angle, ``drift_dir_max`` (nj, 2) per building axis,
     ``roof_max`` (nb) max vector roof drift angle, ``roof_dir_max`` (nb, 2), ``t_peak`` (nb) time of
     ``roof_max``, ``u_peak`` (nj, 2) floor displacements (CRS axes) at ``t_peak``, ``counts`` (nb, 3).
@@ -209,15 +218,10 @@ def run_window(k0, k1, ag_e, ag_n, dt_rec, nsub, max_level, tol, max_iter, dec,
         vn = np.empty(n)
         an = np.empty(n)
         ut = np.empty(n)
-        scr_b = np.empty(NSTATE)
-        scr_s = np.empty(NSTATE)
         # backups for retrying a record step with finer sub-steps
-        bu = np.empty((n, 2))
-        bv = np.empty((n, 2))
-        ba = np.empty((n, 2))
-        bx = np.empty((n, 2))
-        bsb = np.empty((n, 2, NSTATE))
-        bss = np.empty((n, 2, NSTATE))
+        bk = np.empty((n, 8))
+        bsb = np.empty((n, NSTATE))
+        bss = np.empty((n, NSTATE))
         for k in range(k0, k1):
             ge0 = ag_e[k]
             gn0 = ag_n[k]
@@ -228,47 +232,48 @@ def run_window(k0, k1, ag_e, ag_n, dt_rec, nsub, max_level, tol, max_iter, dec,
             gy0 = -st * ge0 + ct * gn0
             gx1 = ct * ge1 + st * gn1
             gy1 = -st * ge1 + ct * gn1
-            for i in range(n):
-                for d in range(2):
-                    bu[i, d] = u[so + i, d]
-                    bv[i, d] = v[so + i, d]
-                    ba[i, d] = a[so + i, d]
-                    bx[i, d] = xb[so + i, d]
-                    bsb[i, d, :] = stb[so + i, d, :]
-                    bss[i, d, :] = sts[so + i, d, :]
-            level = 0
-            ok = True
-            while True:
-                m = nsub * (1 << level)
-                h = dt_rec / m
-                ok = True
-                for jsub in range(m):
-                    f = (jsub + 1.0) / m
-                    for d in range(2):
-                        g1 = (gx0 + f * (gx1 - gx0)) if d == 0 else (gy0 + f * (gy1 - gy0))
-                        if not _newmark_step(n, so, so, d, h, g1, mass, cm, ck, spb, sps, stb, sts,
-                                             xb, geo, u, v, a, un, vn, an, ut, q, kt, rr, dg, lo, up,
-                                             cp, dp, scr_b, scr_s, fscale[b], tol, max_iter):
+            # the two directions are uncoupled: each is stepped (and retried) on its own
+            ok_all = True
+            mmax = 0
+            lmax = 0
+            for d in range(2):
+                g0 = gx0 if d == 0 else gy0
+                g1 = gx1 if d == 0 else gy1
+                level = 0
+                backed_up = False
+                while True:
+                    if level > 0:
+                        _restore(n, so, d, u, v, a, xb, dl, rs, qcm, kcm, stb, sts, bk, bsb, bss)
+                    elif nsub > 1:
+                        _backup(n, so, d, u, v, a, xb, dl, rs, qcm, kcm, stb, sts, bk, bsb, bss)
+                        backed_up = True
+                    m = nsub * (1 << level)
+                    h = dt_rec / m
+                    ok = True
+                    for jsub in range(m):
+                        f = (jsub + 1.0) / m
+                        if not _newmark_step(n, so, d, h, g0 + f * (g1 - g0), mass, cm, ck, spb,
+                                             sps, stb, sts, tsb, tss, xb, dl, rs, qcm, kcm, geo,
+                                             u, v, a, un, vn, an, ut, q, kt, rr, dg, lo, up, cp,
+                                             dp, fscale[b], tol, max_iter):
                             ok = False
                             break
-                    if not ok:
+                    if ok or level >= max_level:
                         break
-                if ok or level >= max_level:
-                    break
-                for i in range(n):
-                    for d in range(2):
-                        u[so + i, d] = bu[i, d]
-                        v[so + i, d] = bv[i, d]
-                        a[so + i, d] = ba[i, d]
-                        xb[so + i, d] = bx[i, d]
-                        stb[so + i, d, :] = bsb[i, d, :]
-                        sts[so + i, d, :] = bss[i, d, :]
-                level += 1
-            if not ok:
+                    if not backed_up:  # one step per record step: nothing was committed yet
+                        _backup(n, so, d, u, v, a, xb, dl, rs, qcm, kcm, stb, sts, bk, bsb, bss)
+                        backed_up = True
+                    level += 1
+                ok_all = ok_all and ok
+                if m > mmax:
+                    mmax = m
+                if level > lmax:
+                    lmax = level
+            if not ok_all:
                 counts[b, FAIL] += 1
-            counts[b, SUBSTEPS] += nsub * (1 << level)
-            if level > counts[b, MAXLEVEL]:
-                counts[b, MAXLEVEL] = level
+            counts[b, SUBSTEPS] += mmax
+            if lmax > counts[b, MAXLEVEL]:
+                counts[b, MAXLEVEL] = lmax
             # response measures at the end of the record step
             px = 0.0
             py = 0.0
@@ -306,3 +311,35 @@ def run_window(k0, k1, ag_e, ag_n, dt_rec, nsub, max_level, tol, max_iter, dec,
                         j = so + i
                         hist[j, 0, io] = ct * u[j, 0] - st * u[j, 1]
                         hist[j, 1, io] = st * u[j, 0] + ct * u[j, 1]
+
+
+@njit(cache=True)
+def _backup(n, so, d, u, v, a, xb, dl, rs, qcm, kcm, stb, sts, bk, bsb, bss):
+    for i in range(n):
+        j = so + i
+        bk[i, 0] = u[j, d]
+        bk[i, 1] = v[j, d]
+        bk[i, 2] = a[j, d]
+        bk[i, 3] = xb[j, d]
+        bk[i, 4] = dl[j, d]
+        bk[i, 5] = rs[j, d]
+        bk[i, 6] = qcm[j, d]
+        bk[i, 7] = kcm[j, d]
+        bsb[i, :] = stb[j, d, :]
+        bss[i, :] = sts[j, d, :]
+
+
+@njit(cache=True)
+def _restore(n, so, d, u, v, a, xb, dl, rs, qcm, kcm, stb, sts, bk, bsb, bss):
+    for i in range(n):
+        j = so + i
+        u[j, d] = bk[i, 0]
+        v[j, d] = bk[i, 1]
+        a[j, d] = bk[i, 2]
+        xb[j, d] = bk[i, 3]
+        dl[j, d] = bk[i, 4]
+        rs[j, d] = bk[i, 5]
+        qcm[j, d] = bk[i, 6]
+        kcm[j, d] = bk[i, 7]
+        stb[j, d, :] = bsb[i, :]
+        sts[j, d, :] = bss[i, :]

@@ -19,6 +19,7 @@ import math
 import time
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 from scipy.linalg import eigh_tridiagonal
 
@@ -248,7 +249,16 @@ def simulate(model: StoreyModel, ag_east, ag_north, dt, opt: SolverOptions | Non
         for d in range(2):
             init_state(spb[j, d], stb[j, d])
             init_state(sps[j, d], sts[j, d])
+    tsb = stb.copy()
+    tss = sts.copy()
     xb = np.zeros((nj, 2))
+    dl = np.zeros((nj, 2))
+    # series split ratio k_s / (k_b + k_s) and committed storey shear / tangent at rest
+    kb0 = np.where(spb[..., 0] > 0, spb[..., 1] / np.where(spb[..., 0] > 0, spb[..., 0], 1.0), 0.0)
+    ks0 = np.where(sps[..., 0] > 0, sps[..., 1] / np.where(sps[..., 0] > 0, sps[..., 0], 1.0), 0.0)
+    rs = np.where((kb0 > 0) & (ks0 > 0), ks0 / np.where(kb0 + ks0 > 0, kb0 + ks0, 1.0), 1.0)
+    qcm = np.zeros((nj, 2))
+    kcm = model.initial_storey_stiffness() - geo[:, None]
     u = np.zeros((nj, 2))
     v = np.zeros((nj, 2))
     a = np.zeros((nj, 2))
@@ -266,13 +276,15 @@ def simulate(model: StoreyModel, ag_east, ag_north, dt, opt: SolverOptions | Non
     u_peak = np.zeros((nj, 2))
     counts = np.zeros((nb, kernel.NCOUNT), dtype=np.int64)
     win = max(1, int(round(opt.window_s / dt)))
+    numba.set_parallel_chunksize(1)  # buildings differ in cost: hand them out one at a time
     t0 = time.perf_counter()
     for k0 in range(0, nt, win):
         k1 = min(nt, k0 + win)
         kernel.run_window(k0, k1, ag_e, ag_n, float(dt), int(opt.substeps), int(opt.max_level),
                           float(opt.tol), int(opt.max_iter), dec, model.s_off, ct, st, model.mass,
-                          model.height, geo, cm, ck, fscale, spb, sps, stb, sts, xb,
-                          u, v, a, hist, drift_max, drift_dir, roof_max, roof_dir, t_peak, u_peak,
+                          model.height, geo, cm, ck, fscale, spb, sps, stb, sts, tsb, tss, xb,
+                          dl, rs, qcm, kcm, u, v, a, hist, drift_max, drift_dir, roof_max,
+                          roof_dir, t_peak, u_peak,
                           counts)
         if progress is not None:
             progress(k1 * dt, nt * dt, time.perf_counter() - t0)

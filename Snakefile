@@ -36,6 +36,7 @@ def source_files(sources):
 
 
 include: "workflow/rules/city.smk"
+include: "workflow/rules/seismic.smk"
 include: "workflow/rules/tsunami.smk"
 include: "workflow/rules/sph.smk"
 include: "workflow/rules/products.smk"
@@ -45,3 +46,4 @@ rule all:
     default_target: True
     input:
         rules.city.input,
+        rules.seismic.input,

@@ -20,6 +20,7 @@ import math
 import time
 
 import numpy as np
+import shapely
 
 from ccd.errors import CCDError
 from ccd.shape import read_buildings
@@ -56,14 +57,26 @@ def design_config(model_cfg: dict | None) -> DesignConfig:
 
 
 def build_skeletons(layer, cfg: DesignConfig, source="<layer>", progress_every=100):
-    """Design every building of a CCD :class:`ccd.shape.BuildingLayer`; returns the skeletons."""
+    """Design every building of a CCD :class:`ccd.shape.BuildingLayer`; returns the skeletons.
+
+    Records sharing a ``bid`` (parts of one multi-part shape) are one building: the union of the
+    parts gives its rectangle and area.
+    """
     a = layer.attrs
+    bids = np.asarray(a["bid"], dtype=np.int64)
+    order, first = np.unique(bids, return_index=True)
     out = []
     t0 = time.perf_counter()
-    for i, g in enumerate(layer.geometries):
-        bid = int(a["bid"][i])
+    for k, i in enumerate(np.sort(first)):
+        bid = int(bids[i])
         rec = f"bid={bid}"
-        h, n, area = float(a["height"][i]), int(a["storeys"][i]), float(a["area"][i])
+        parts = np.flatnonzero(bids == bid)
+        h, n = float(a["height"][i]), int(a["storeys"][i])
+        if parts.size > 1:
+            g = shapely.union_all([layer.geometries[p] for p in parts])
+            area = float(g.area)
+        else:
+            g, area = layer.geometries[i], float(a["area"][i])
         if not (math.isfinite(h) and h > 0):
             raise CCDError(source, f"height {h} m is not > 0", record=rec,
                            fix="give the building a positive height (arrow i estimates missing ones)")
@@ -80,10 +93,10 @@ def build_skeletons(layer, cfg: DesignConfig, source="<layer>", progress_every=1
         except ValueError as exc:
             raise CCDError(source, str(exc).split(": ", 1)[-1], record=rec) from None
         out.append(sk)
-        if progress_every and (i + 1) % progress_every == 0:
+        if progress_every and (k + 1) % progress_every == 0:
             dt = time.perf_counter() - t0
-            log.info("designed %d / %d buildings (%.1f s, ETA %.0f s)", i + 1, len(layer), dt,
-                     dt / (i + 1) * (len(layer) - i - 1))
+            log.info("designed %d / %d buildings (%.1f s, ETA %.0f s)", k + 1, order.size, dt,
+                     dt / (k + 1) * (order.size - k - 1))
     return out
 
 

@@ -1,0 +1,128 @@
+# Seismic stage: arrow (iii) CCD buildings -> OCM skeletons; the SRA (OCM + Takeda, MPI over
+# buildings); arrow (iv) drift > r0 -> damaged CCD layer; the pictures (Figs. 3.2-3.4).
+# Each rule gets only its own config section through params: the drift threshold reaches
+# apply_damage and the plots, never build_ocm_models or run_sra.
+
+SEISMIC = os.path.join(RESULTS, "seismic")
+
+
+def motion_files(gm):
+    """The record files of the `ground_motion` section: [east] or [east, north]."""
+    files = [gm["east"]["path"]]
+    if gm.get("north"):
+        files.append(gm["north"]["path"])
+    return files
+
+
+def sra_options(gm, solver):
+    """Command-line options of `python -m solvers.ocm run` from the config."""
+    comps = [gm["east"]] + ([gm["north"]] if gm.get("north") else [])
+    fmts = {c.get("format", "auto") for c in comps}
+    units = {c.get("units", "auto") for c in comps}
+    if len(fmts) > 1 or len(units) > 1:
+        raise ValueError("ground_motion: east and north must share `format` and `units` "
+                         "(config) -- fix: set them alike or leave them auto")
+    opts = [f"--format {fmts.pop()}", f"--units {units.pop()}"]
+    for key, flag in (("scale_to_pga", "--scale-pga"), ("baseline_order", "--baseline-order"),
+                      ("duration", "--duration")):
+        if gm.get(key) is not None:
+            opts.append(f"{flag} {gm[key]}")
+    opts += [f"--damping-ratio {solver['damping_ratio']}", f"--damping {solver['damping']}",
+             f"--substeps {solver['substeps']}", f"--max-level {solver['max_level']}",
+             f"--tol {solver['tol']}", f"--max-iter {solver['max_iter']}",
+             f"--output-dt {solver['output_dt']}", f"--progress-s {solver['progress_s']}"]
+    if not solver["p_delta"]:
+        opts.append("--no-p-delta")
+    return " ".join(opts)
+
+
+rule build_ocm_models:
+    """Arrow (iii): every CCD building -> an RC frame skeleton designed to the Japanese code
+    (C0 = 0.2, Ai, drift <= 1/200) with OCM spring properties (solvers/ocm/design.py)."""
+    input:
+        buildings=os.path.join(CCD, "buildings_intact.shp"),
+    output:
+        models=os.path.join(SEISMIC, "ocm_models.nc"),
+    log:
+        os.path.join(LOGS, "build_ocm_models.log"),
+    benchmark:
+        os.path.join(BENCH, "build_ocm_models.tsv")
+    params:
+        model=config["seismic"]["model"],
+    script:
+        "../../scripts/build_ocm_models.py"
+
+
+rule run_sra:
+    """Seismic response analysis of every building under MPI:
+    `{params.launcher} -n {resources.tasks} python -m mpi4py -m solvers.ocm run`."""
+    input:
+        models=os.path.join(SEISMIC, "ocm_models.nc"),
+        motion=motion_files(config["ground_motion"]),
+    output:
+        response=os.path.join(SEISMIC, "response.nc"),
+    log:
+        os.path.join(LOGS, "run_sra.log"),
+    benchmark:
+        os.path.join(BENCH, "run_sra.tsv")
+    params:
+        launcher=config["mpi"]["launcher"],
+        options=sra_options(config["ground_motion"], config["seismic"]["solver"]),
+    threads: config["seismic"]["solver"]["threads"]
+    resources:
+        tasks=config["mpi"]["ocm_tasks"],
+    shell:
+        "NUMBA_NUM_THREADS={threads} {params.launcher} -n {resources.tasks} "
+        "python -m mpi4py -m solvers.ocm run {input.models} --motion {input.motion} "
+        "{params.options} --out {output.response} > {log} 2>&1"
+
+
+rule apply_damage:
+    """Arrow (iv): drift angle > r0 -> collapsed (height x 1/4, footprint x 3/2 about the centroid);
+    a NEW CCD layer buildings_damaged (drift_max, collapsed) and a per-building summary CSV."""
+    input:
+        buildings=os.path.join(CCD, "buildings_intact.shp"),
+        response=os.path.join(SEISMIC, "response.nc"),
+    output:
+        multiext(os.path.join(CCD, "buildings_damaged"), *SHAPE_EXT),
+        summary=os.path.join(SEISMIC, "damage_summary.csv"),
+    log:
+        os.path.join(LOGS, "apply_damage.log"),
+    benchmark:
+        os.path.join(BENCH, "apply_damage.tsv")
+    params:
+        damage=config["seismic"]["damage"],
+    script:
+        "../../scripts/apply_damage.py"
+
+
+rule plot_seismic:
+    """Figs. 3.4 (drift map, damaged over intact city) and 3.2/3.3 (deformed buildings x 20)."""
+    input:
+        intact=os.path.join(CCD, "buildings_intact.shp"),
+        damaged=os.path.join(CCD, "buildings_damaged.shp"),
+        response=os.path.join(SEISMIC, "response.nc"),
+        elevation=os.path.join(CCD, "elevation.nc"),
+    output:
+        drift_map=os.path.join(FIGURES, "sra_drift_map.png"),
+        damage_map=os.path.join(FIGURES, "sra_damage_map.png"),
+        deformed=os.path.join(FIGURES, "sra_deformed.png"),
+        deformed_closeup=os.path.join(FIGURES, "sra_deformed_closeup.png"),
+    log:
+        os.path.join(LOGS, "plot_seismic.log"),
+    params:
+        threshold=config["seismic"]["damage"]["drift_threshold"],
+        magnification=config["seismic"]["plots"]["magnification"],
+        closeup_radius=config["seismic"]["plots"]["closeup_radius"],
+    script:
+        "../../scripts/plot_seismic.py"
+
+
+rule seismic:
+    """The seismic stage: models, response, damaged CCD layer, summary and pictures."""
+    input:
+        os.path.join(SEISMIC, "ocm_models.nc"),
+        os.path.join(SEISMIC, "response.nc"),
+        os.path.join(CCD, "buildings_damaged.shp"),
+        os.path.join(SEISMIC, "damage_summary.csv"),
+        rules.plot_seismic.output,

@@ -424,6 +424,7 @@ def test_products_schema_defaults(root):
     from scripts.configuration import validate_config
 
     cfg = yaml.safe_load((root / "config" / "config.yaml").read_text())
+    cfg["products"] = {}
     validate_config(cfg)
     p = cfg["products"]
     assert p["wet_threshold"] == 0.1 and p["bin_size"] is None and p["gauges"] == []

@@ -18,14 +18,22 @@ import logging
 import sys
 from pathlib import Path
 
+def _onoff(v: str) -> bool:
+    if v not in ("on", "off"):
+        raise argparse.ArgumentTypeError(f"{v!r}: on or off")
+    return v == "on"
+
+
 PHYSICS = {  # CLI name -> (SPHParams field, type, help)
     "--xsph-eps": ("xsph_eps", float, "XSPH coefficient epsilon (default 0.5)"),
     "--nu": ("nu", float, "kinematic viscosity, m^2/s (default 1e-6, Lo & Shao term)"),
     "--gamma": ("gamma", float, "Tait exponent (default 7)"),
-    "--alpha": ("alpha", float, "Monaghan artificial viscosity (default 0 = off, as in the study)"),
+    "--alpha": ("alpha", float, "Monaghan artificial viscosity (default 0.02; 0 = the study)"),
     "--density-diffusion": ("density_diffusion", str,
-                            "none (default, as in the study) | molteni | fourtakas"),
+                            "fourtakas (default) | molteni | none (the study)"),
     "--delta": ("delta", float, "density diffusion coefficient (default 0.1)"),
+    "--boundary-rho-floor": ("boundary_rho_floor", _onoff,
+                             "on (default): boundary densities >= rho0 | off"),
     "--cfl": ("cfl", float, "CFL number of the adaptive step and the fixed-step check (default 0.25)"),
     "--reach": ("reach", int, "cells per kernel support 2h, 1-3 (default 2)"),
     "--max-speed": ("max_speed", float, "stop when a fluid speed exceeds this, m/s (default c0)"),

@@ -22,7 +22,7 @@ x_ab = x_a - x_b. The study's equations (2.3), (2.5) are evaluated in the standa
 
 (the study prints the viscous numerator as ``(v^b - v^a)_j W_,j``; that is dimensionally a rate too
 many, and Lo & Shao's term, which the study cites, has ``(x^b - x^a)_j W_,j``; eta^2 = 0.01 h^2 keeps
-it finite). Optional terms, all off by default (the study has none of them):
+it finite). Terms beyond the study (named options, defaults in :mod:`solvers.sph.params`):
 
 * density diffusion (delta-SPH) between fluid particles, Molteni & Colagrossi (2009) (``dd_mode`` 1)
   or with the hydrostatic correction of Fourtakas et al. (2019) (``dd_mode`` 2, its rho^H_ab
@@ -263,14 +263,19 @@ def compute_rates(x, y, z, vx, vy, vz, rho, pr2, mass, kind, halo,
                             dw = -0.75 * tq * tq
                             w = 0.25 * tq * tq * tq
                         mj = mass[j]
-                        f = sdw * dw / r
                         rhoj = rho[j]
+                        rsum = rhoi + rhoj
+                        r2e = r2 + eta2
+                        # one division for the four reciprocals 1/r, 1/(r2e rsum), 1/rsum, 1/rhoj
+                        a1 = r * r2e
+                        a2 = rsum * rhoj
+                        inv = 1.0 / (a1 * a2)
+                        f = sdw * dw * inv * r2e * a2
+                        inv_r2e = inv * r * rhoj
                         vxij = vxi - vx[j]
                         vyij = vyi - vy[j]
                         vzij = vzi - vz[j]
                         vdx = vxij * dx + vyij * dy + vzij * dz
-                        rsum = rhoi + rhoj
-                        inv_r2e = 1.0 / ((r2 + eta2) * rsum)
                         mf = mj * f
                         # pressure (2.3, first term) and, if alpha > 0, Monaghan's artificial
                         # viscosity; Lo & Shao laminar viscosity (2.3, last term)
@@ -283,12 +288,12 @@ def compute_rates(x, y, z, vx, vy, vz, rho, pr2, mass, kind, halo,
                         sd += mf * vdx
                         # XSPH and density diffusion between fluid particles only
                         if kind[j] == FLUID:
-                            cw = 2.0 * mj * w / rsum
+                            cw = 2.0 * mj * w * (inv * a1 * rhoj)
                             sxx -= cw * vxij
                             sxy -= cw * vyij
                             sxz -= cw * vzij
                             if dd_mode != 0:
-                                sdd -= (rhoj - rhoi - dd_hyd * (zi - z[j])) * mf / rhoj
+                                sdd -= (rhoj - rhoi - dd_hyd * (zi - z[j])) * mf * (inv * a1 * rsum)
         ax[i] = sax + gx
         ay[i] = say + gy
         az[i] = saz + gz
@@ -304,8 +309,12 @@ def compute_rates(x, y, z, vx, vy, vz, rho, pr2, mass, kind, halo,
 
 @njit(cache=True, parallel=True)
 def predictor(dt, x, y, z, vx, vy, vz, rho, kind, halo,
-              x0, y0, z0, vx0, vy0, vz0, rho0s, ax, ay, az, drho, xsx, xsy, xsz):
+              x0, y0, z0, vx0, vy0, vz0, rho0s, ax, ay, az, drho, xsx, xsy, xsz, rho_floor_b):
     """Save the state at t^n and advance to t^n + dt/2 with the rates at t^n.
+
+    Boundary densities are kept >= ``rho_floor_b`` (rho0, or 0 to switch it off): a wall that the
+    water leaves would otherwise fall below rho0, pull with negative pressure and absorb fluid
+    particles (the floor of DualSPHysics' dynamic boundaries).
 
     Returns the largest squared displacement (m^2), which the caller checks against the cell skin.
     """
@@ -317,6 +326,7 @@ def predictor(dt, x, y, z, vx, vy, vz, rho, kind, halo,
         rho0s[i] = rho[i]
         rho[i] = rho[i] + hd * drho[i]
         if kind[i] != FLUID:
+            rho[i] = max(rho[i], rho_floor_b)
             continue
         x0[i] = x[i]
         y0[i] = y[i]
@@ -339,7 +349,7 @@ def predictor(dt, x, y, z, vx, vy, vz, rho, kind, halo,
 
 @njit(cache=True, parallel=True)
 def corrector(dt, x, y, z, vx, vy, vz, rho, kind, halo,
-              x0, y0, z0, vx0, vy0, vz0, rho0s, ax, ay, az, drho, xsx, xsy, xsz):
+              x0, y0, z0, vx0, vy0, vz0, rho0s, ax, ay, az, drho, xsx, xsy, xsz, rho_floor_b):
     """Advance t^n -> t^n + dt with the rates at t^n + dt/2 (x with the mid-step velocity + XSPH).
 
     Returns the largest squared displacement over the whole step (m^2).
@@ -350,6 +360,7 @@ def corrector(dt, x, y, z, vx, vy, vz, rho, kind, halo,
             continue
         rho[i] = rho0s[i] + dt * drho[i]
         if kind[i] != FLUID:
+            rho[i] = max(rho[i], rho_floor_b)
             continue
         ddx = dt * (vx[i] + xsx[i])
         ddy = dt * (vy[i] + xsy[i])

@@ -88,7 +88,7 @@ def vtu_bytes(points: np.ndarray, point_data: dict[str, np.ndarray], time: float
     field = ""
     if time is not None:
         field = ('<FieldData><DataArray type="Float64" Name="TimeValue" NumberOfTuples="1" '
-                 f'format="ascii">{time!r}</DataArray></FieldData>')
+                 f'format="ascii">{float(time)!r}</DataArray></FieldData>')
     head = (
         '<?xml version="1.0"?>\n'
         '<VTKFile type="UnstructuredGrid" version="1.0" byte_order="LittleEndian" '
@@ -107,7 +107,8 @@ def vtu_bytes(points: np.ndarray, point_data: dict[str, np.ndarray], time: float
 
 
 def pvd_bytes(entries: list[tuple[float, str]]) -> bytes:
-    rows = "".join(f'  <DataSet timestep="{t!r}" part="0" file="{f}"/>\n' for t, f in entries)
+    rows = "".join(f'  <DataSet timestep="{float(t)!r}" part="0" file="{f}"/>\n'
+                   for t, f in entries)
     return ('<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1" '
             'byte_order="LittleEndian">\n<Collection>\n' + rows + '</Collection>\n</VTKFile>\n'
             ).encode()
@@ -237,8 +238,10 @@ class CsvTable:
 
 
 def _fmt(v):
-    if isinstance(v, float):
-        return repr(v)
+    if isinstance(v, (float, np.floating)):
+        return repr(float(v))
+    if isinstance(v, np.integer):
+        return int(v)
     return v
 
 

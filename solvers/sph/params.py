@@ -1,14 +1,27 @@
 """Numerical and physical options of the SPH solver, with their defaults and meaning.
 
-Defaults reproduce the study (Fujita et al., Section 2.1.1): cubic spline, Lo & Shao viscosity with
+The method is the study's (Fujita et al., Section 2.1.1): cubic spline, Lo & Shao viscosity with
 nu = 1e-6 m^2/s, Tait EOS with gamma = 7, predictor-corrector with XSPH (eps = 0.5), dynamic boundary
-particles, and no stabilisation term beyond these. Every extra term is a named option, off by default:
+particles. Two stabilisation terms beyond the study are named options, ON by default because the
+study's scheme alone does not pass the validation (``scripts/validate_*.py --variant study`` shows it):
 
-``density_diffusion``  "none" (default, as in the study), "molteni" (Molteni & Colagrossi 2009) or
-                       "fourtakas" (Fourtakas et al. 2019, hydrostatically corrected); coefficient
-                       ``delta`` (default 0.1, the usual value).
-``alpha``              Monaghan (1992) artificial viscosity coefficient (default 0: the study uses the
-                       laminar term only).
+``density_diffusion``  "fourtakas" (default: Fourtakas et al. 2019, delta-SPH with the hydrostatic
+                       correction), "molteni" (Molteni & Colagrossi 2009) or "none" (the study);
+                       coefficient ``delta`` (default 0.1, the usual value). Without it the pressure
+                       is noise: SPHERIC Test 2 P1..P4 RMS errors of 8-14 kPa instead of 2-3 kPa, and a
+                       still tank's pressure is off by up to 60 %.
+``alpha``              Monaghan (1992) artificial viscosity (default 0.02; 0 = the study's laminar term
+                       only). Without velocity dissipation a still tank never settles: the square
+                       lattice rearranges (the classical lattice instability) and the released energy
+                       stays as particle noise of ~4 % of sqrt(gH); with 0.02 it decays within
+                       seconds. Its effective viscosity, alpha c0 h / 10 in 3D, scales with h; 0.05
+                       settles faster but slows the SPHERIC surge and smears its impact pressure.
+Set both to "none" / 0 to run the study's scheme exactly.
+
+``boundary_rho_floor`` (default True) is part of the boundary method rather than of the study's
+equations: dynamic boundary particles (Crespo et al. 2007) obey continuity and the EOS, and, as in
+DualSPHysics, their density is not allowed below rho0, because a wall the water leaves would
+otherwise suck fluid particles into its layers with negative pressure.
 """
 
 from __future__ import annotations
@@ -28,9 +41,10 @@ class SPHParams:
     nu: float = 1.0e-6                # kinematic viscosity (m^2 s-1), Lo & Shao term of (2.3)
     xsph_eps: float = 0.5             # XSPH coefficient epsilon (Monaghan 1989)
     c0: float | None = None           # reference speed of sound (m s-1); None: file attribute
-    alpha: float = 0.0                # artificial viscosity (Monaghan 1992); 0 = off
-    density_diffusion: str = "none"   # "none" | "molteni" | "fourtakas"
+    alpha: float = 0.02               # artificial viscosity (Monaghan 1992); 0 = off (the study)
+    density_diffusion: str = "fourtakas"  # "none" (the study) | "molteni" | "fourtakas"
     delta: float = 0.1                # density diffusion coefficient
+    boundary_rho_floor: bool = True   # dynamic boundary densities kept >= rho0 (no suction)
     dt: float | None = None           # fixed time step (s); None: adaptive
     cfl: float = 0.25                 # C in dt <= C h / (c_max + v_max)
     force_coef: float = 0.25          # C in dt <= C sqrt(h / a_max)

@@ -139,6 +139,12 @@ def run(sim, out_dir, opts: RunOptions, probes=None, restart: dict | None = None
              sim.t, sim.step_count, end, n_particles, threads,
              f"fixed {sim.params.dt:g} s" if sim.params.dt else f"adaptive (cfl {sim.params.cfl})", out)
     try:
+        if not restart:
+            try:
+                sim.check()  # the input itself
+            except SPHError:
+                log.error("the initial state (frame 0) is not valid")
+                raise
         while sim.t < end and (opts.max_steps is None or steps_here < opts.max_steps):
             try:
                 sim.step()

@@ -68,6 +68,7 @@ class Simulation:
         self.cell_size = (2.0 * self.h + p.skin * self.h) / p.reach
         self.max_speed = p.max_speed if p.max_speed is not None else self.c0
         self.dd_mode = DENSITY_DIFFUSION[p.density_diffusion]
+        self.rho_floor_b = self.rho0 if p.boundary_rho_floor else 0.0
         if "domain_min" in a and "domain_max" in a:
             self.box_lo = np.asarray(a["domain_min"], dtype=np.float64).reshape(3)
             self.box_hi = np.asarray(a["domain_max"], dtype=np.float64).reshape(3)
@@ -114,7 +115,7 @@ class Simulation:
         est = estimate_c0(arrays, attrs.get("gravity", [0.0, 0.0, -9.81]))
         if c0_auto:
             params.c0 = est
-        state = ParticleState.from_arrays(arrays)
+        state = ParticleState.from_arrays(arrays, copy=False)
         del arrays
         sim = cls(state, attrs, params, domain=domain, source=str(path))
         log.info("%s: %d particles (%d fluid), dim=%d, dx=%g m, h=%g m, c0=%g m/s "
@@ -163,6 +164,7 @@ class Simulation:
         K.cell_indices(s.x, s.y, s.z, origin[0], origin[1], origin[2], 1.0 / cs, ncx, ncy, ncz,
                        ws.cell)
         self.grid = (ncx, ncy, ncz)
+        self.grid_origin = origin
 
     # ------------------------------------------------------------------ rates
     def _evaluate(self) -> None:
@@ -215,17 +217,21 @@ class Simulation:
         dt = self._choose_dt()
         d2 = K.predictor(dt, s.x, s.y, s.z, s.vx, s.vy, s.vz, s.rho, s.kind, s.halo,
                          ws.x0, ws.y0, ws.z0, ws.vx0, ws.vy0, ws.vz0, ws.rho0,
-                         ws.ax, ws.ay, ws.az, ws.drho, ws.xsx, ws.xsy, ws.xsz)
+                         ws.ax, ws.ay, ws.az, ws.drho, ws.xsx, ws.xsy, ws.xsz, self.rho_floor_b)
         d2 = float(self.domain.allreduce([d2], "max")[0])
         if 2.0 * math.sqrt(d2) > self.params.skin * self.h:
-            raise SPHError(f"step {self.step_count}, t={self.t:.6g} s: a particle moved "
-                           f"{math.sqrt(d2):.3g} m in half a step, more than half the cell skin "
-                           f"({0.5 * self.params.skin * self.h:.3g} m) -- fix: a smaller dt")
+            own = (s.kind == K.FLUID) & (s.halo == 0)
+            disp = np.where(own, (s.x - ws.x0) ** 2 + (s.y - ws.y0) ** 2 + (s.z - ws.z0) ** 2, 0.0)
+            i = int(np.argmax(disp))
+            raise SPHError(f"step {self.step_count}, t={self.t:.6g} s: fluid particle "
+                           f"{int(s.pid[i])} at {fmt_pos(s, i)} m moved {math.sqrt(d2):.3g} m in half "
+                           f"a step, more than half the cell skin ({0.5 * self.params.skin * self.h:.3g}"
+                           " m) -- fix: a smaller dt or cfl")
         self.domain.exchange_halos(s, refresh=True)
         self._evaluate()
         K.corrector(dt, s.x, s.y, s.z, s.vx, s.vy, s.vz, s.rho, s.kind, s.halo,
                     ws.x0, ws.y0, ws.z0, ws.vx0, ws.vy0, ws.vz0, ws.rho0,
-                    ws.ax, ws.ay, ws.az, ws.drho, ws.xsx, ws.xsy, ws.xsz)
+                    ws.ax, ws.ay, ws.az, ws.drho, ws.xsx, ws.xsy, ws.xsz, self.rho_floor_b)
         self.t += dt
         self.step_count += 1
         self.dt_last = dt

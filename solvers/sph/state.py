@@ -40,7 +40,9 @@ class ParticleState:
     halo: np.ndarray
 
     @classmethod
-    def from_arrays(cls, arrays: dict, pid=None) -> "ParticleState":
+    def from_arrays(cls, arrays: dict, pid=None, copy: bool = True) -> "ParticleState":
+        """State from per-particle arrays. ``copy=False`` takes ownership of arrays that already
+        have the right dtype (they become the solver's buffers and are overwritten)."""
         n = len(arrays["x"])
         fields = {}
         for k, dt in PRIMARY.items():
@@ -50,7 +52,7 @@ class ParticleState:
                 v = arrays.get("halo", np.zeros(n, np.int8))
             else:
                 v = arrays[k]
-            fields[k] = np.ascontiguousarray(v, dtype=dt)
+            fields[k] = np.array(v, dtype=dt, copy=True) if copy else np.ascontiguousarray(v, dtype=dt)
         return cls(**fields)
 
     @property

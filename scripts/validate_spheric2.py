@@ -1,0 +1,206 @@
+"""SPHERIC benchmark Test 2 (Kleefsman et al. 2005): 3D dam break on a box obstacle.
+
+Builds the case's particle file (:func:`solvers.sph.cases.spheric_test2`), runs the solver through its
+command line (the same code path as the Snakemake rule), and compares the water heights H1..H4 and the
+pressures P1..P4 on the box's front face with the MARIN experiment
+(``tests/data/sph_validation/spheric_test2_kleefsman2005_exp.csv``): RMS errors over 0..2 s, a plot,
+mass conservation and the count of fluid particles that crossed a wall or entered the box.
+
+Gauges (SPHERIC / AQUAgpusph coordinates, origin at the initial water front, x towards the box):
+H1 x = -1.528, H2 -1.032, H3 -0.536 (all on the tank centre line), H4 +0.614 (inside the column).
+The experiment file's columns "H1" and "H3" are swapped with respect to these positions: its "H1"
+wets first (0.22 s) and its "H3" last (0.92 s), but the gauge 0.536 m ahead of the column must wet
+first and the one 1.528 m ahead, in the box's wake, last; AQUAgpusph's plot_h.py reads the columns in
+the same swapped order. We compare H1 (x = -1.528) with the column "H3_m" and H3 with "H1_m".
+
+Pressure probes P1..P4 (z = 0.021, 0.061, 0.101, 0.141 m) sit on the box face that meets the water;
+the solver interpolates the fluid pressure (Shepard) at dx/2 in front of the outermost layer of box
+particles (where the first fluid layer is), see solvers/sph/probes.py.
+
+    python scripts/validate_spheric2.py --out results/validation/spheric2 --dx 0.05 [--end-time 2]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+from solvers.sph import cases  # noqa: E402
+from solvers.sph.output import open_frames, read_csv_table  # noqa: E402
+from solvers.sph.particle_file import write_particle_file  # noqa: E402
+
+EXP = ROOT / "tests" / "data" / "sph_validation" / "spheric_test2_kleefsman2005_exp.csv"
+# our gauge -> experiment column (see the module docstring for the H1/H3 swap)
+EXP_COLUMN = {"H1": "H3_m", "H2": "H2_m", "H3": "H1_m", "H4": "H4_m",
+              "P1": "P1_Pa", "P2": "P2_Pa", "P3": "P3_Pa", "P4": "P4_Pa"}
+log = logging.getLogger("validate_spheric2")
+
+
+def read_experiment(path=EXP) -> dict[str, np.ndarray]:
+    with open(path) as f:
+        lines = [ln for ln in f if not ln.startswith("#")]
+    head = lines[0].strip().split(",")
+    data = np.array([[float(v) for v in ln.split(",")] for ln in lines[1:]])
+    return {k: data[:, i] for i, k in enumerate(head)}
+
+
+def build(out: Path, dx: float, hdx: float) -> tuple[Path, Path, dict]:
+    arrays, attrs = cases.spheric_test2(dx=dx, hdx=hdx)
+    part = write_particle_file(out / "particles.nc", arrays, attrs)
+    s = cases.SPHERIC2
+    x_front = attrs["x_front"]
+    yc = 0.5 * s["tank"][1]
+    # effective face of the box: the outermost box particles lie on the lattice, the wall is dx/2
+    # beyond them; the first fluid layer is another dx/2 out
+    kind = arrays["kind"]
+    olo, ohi = np.asarray(attrs["obstacle_min"]), np.asarray(attrs["obstacle_max"])
+    inbox = (kind == 1) & (arrays["x"] > olo[0]) & (arrays["x"] < ohi[0]) & (arrays["z"] > 0) & (
+        np.abs(arrays["y"] - yc) < 0.5 * (ohi[1] - olo[1]))
+    face = float(arrays["x"][inbox].max()) + 0.5 * dx
+    rows = ["name,quantity,x,y,z"]
+    for g, xa in s["gauges_x_aq"].items():
+        rows.append(f"{g},height,{x_front + xa!r},{yc!r},0.0")
+    for p, z in s["sensors_z"].items():
+        rows.append(f"{p},pressure,{face + 0.5 * dx!r},{yc!r},{z!r}")
+    probes = out / "probes_in.csv"
+    probes.write_text("\n".join(rows) + "\n")
+    info = {"particles": int(kind.size), "fluid": int((kind == 0).sum()),
+            "boundary": int((kind == 1).sum()), "x_front": x_front, "box_face_x": face,
+            "c0": attrs["c0"], "h": attrs["h"], "dx": dx}
+    return part, probes, info
+
+
+def run_solver(part: Path, probes: Path, run_dir: Path, end_time: float, solver_args: list[str],
+               threads: int | None) -> None:
+    cmd = [sys.executable, "-m", "solvers.sph", "run", str(part), "--out", str(run_dir),
+           "--end-time", str(end_time), "--probes", str(probes), "--probe-interval", "0.001",
+           "--frame-interval", "0.05", "--checkpoint-minutes", "10", "--progress-seconds", "20",
+           *solver_args]
+    if threads:
+        cmd += ["--threads", str(threads)]
+    log.info("running: %s", " ".join(cmd))
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    subprocess.run(cmd, check=True, cwd=ROOT, env=env)
+
+
+def compare(run_dir: Path, t_max: float = 2.0) -> dict:
+    sim = read_csv_table(run_dir / "probes.csv")
+    exp = read_experiment()
+    te = exp["t_s"]
+    sel = te <= min(t_max, sim["time"].max())
+    out = {}
+    for name, col in EXP_COLUMN.items():
+        ys = np.interp(te[sel], sim["time"], sim[name])
+        ye = exp[col][sel]
+        rms = float(np.sqrt(np.mean((ys - ye) ** 2)))
+        scale = float(np.max(np.abs(ye)))
+        out[name] = {"rms": rms, "rms_rel_to_peak": rms / scale, "exp_peak": scale,
+                     "sim_peak": float(np.max(np.abs(ys))),
+                     "t_sim_peak": float(te[sel][np.argmax(ys)]),
+                     "t_exp_peak": float(te[sel][np.argmax(ye)])}
+    return out
+
+
+def plot(run_dir: Path, fig_path: Path, metrics: dict, title: str, t_max: float = 2.0) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    sim = read_csv_table(run_dir / "probes.csv")
+    exp = read_experiment()
+    te = exp["t_s"]
+    fig, axes = plt.subplots(2, 4, figsize=(16, 7), sharex=True)
+    for k, name in enumerate(EXP_COLUMN):
+        ax = axes.flat[k]
+        sel = te <= t_max + 0.5
+        unit = "m" if name.startswith("H") else "Pa"
+        ax.plot(te[sel], exp[EXP_COLUMN[name]][sel], color="0.5", lw=0.8,
+                label="experiment (Kleefsman et al. 2005)")
+        ax.plot(sim["time"], sim[name], color="C3", lw=1.0, label="SPH (this solver)")
+        ax.axvline(t_max, color="k", lw=0.5, ls=":")
+        ax.set_title(f"{name}: RMS(0-{t_max:g} s) = {metrics[name]['rms']:.3g} {unit}")
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel(f"{'water height' if unit == 'm' else 'pressure'} [{unit}]")
+        ax.grid(alpha=0.3)
+    axes.flat[0].legend(loc="upper left", fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig_path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(fig_path, dpi=110)
+    plt.close(fig)
+
+
+def conservation(run_dir: Path, attrs_case: dict) -> dict:
+    ds = open_frames(run_dir)
+    crossings = [cases.count_wall_crossings(ds.x.values[k], ds.y.values[k], ds.z.values[k],
+                                            attrs_case) for k in range(ds.sizes["time"])]
+    info = json.loads((run_dir / "run_info.json").read_text())
+    return {"max_wall_crossings_in_frames": int(max(crossings)), "frames": int(ds.sizes["time"]),
+            "removed": info["removed"], "mass_balance_rel": info["mass_balance_rel"],
+            "wall_s": info["wall_s"], "steps": info["steps"], "threads": info.get("threads"),
+            "particle_steps_per_s": info["particle_steps_per_s"], "status": info["status"]}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--out", default="results/validation/spheric2")
+    ap.add_argument("--dx", type=float, default=0.05)
+    ap.add_argument("--hdx", type=float, default=1.3)
+    ap.add_argument("--end-time", type=float, default=2.0)
+    ap.add_argument("--threads", type=int, default=None)
+    ap.add_argument("--tag", default="default", help="name of this variant (sub-folder)")
+    ap.add_argument("--skip-run", action="store_true", help="only compare and plot an existing run")
+    ap.add_argument("--log", default=None)
+    ap.add_argument("solver_args", nargs="*", help="extra solver options after --")
+    a = ap.parse_args(argv)
+    _logging(a.log)
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    run_dir = out / a.tag
+    part, probes, info = build(out, a.dx, a.hdx)
+    log.info("SPHERIC 2 at dx=%g m: %s", a.dx, info)
+    t0 = time.monotonic()
+    if not a.skip_run:
+        run_solver(part, probes, run_dir, a.end_time, a.solver_args, a.threads)
+    _, attrs_case = cases.spheric_test2(dx=a.dx, hdx=a.hdx)
+    metrics = compare(run_dir, t_max=min(2.0, a.end_time))
+    cons = conservation(run_dir, attrs_case)
+    result = {"case": "spheric_test2", "dx": a.dx, "hdx": a.hdx, "tag": a.tag,
+              "solver_args": a.solver_args, "build": info, "rms_0_2s": metrics, **cons,
+              "script_wall_s": time.monotonic() - t0}
+    plot(run_dir, out / f"spheric2_{a.tag}.png", metrics,
+         f"SPHERIC Test 2, dx = {a.dx:g} m, h = {a.hdx:g} dx, {info['particles']} particles "
+         f"({a.tag}: {' '.join(a.solver_args) or 'defaults'})", t_max=min(2.0, a.end_time))
+    (out / f"metrics_{a.tag}.json").write_text(json.dumps(result, indent=1))
+    for k, v in metrics.items():
+        log.info("%s: RMS %.4g (%.1f%% of the experimental peak %.4g)", k, v["rms"],
+                 100 * v["rms_rel_to_peak"], v["exp_peak"])
+    log.info("mass balance %.3g (relative), removed %d, wall crossings %d",
+             cons["mass_balance_rel"], cons["removed"], cons["max_wall_crossings_in_frames"])
+    return 0
+
+
+def _logging(path):
+    handlers = [logging.StreamHandler(sys.stderr)]
+    if path:
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        handlers.append(logging.FileHandler(path, mode="w"))
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s",
+                        handlers=handlers, force=True)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

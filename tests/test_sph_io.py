@@ -1,0 +1,167 @@
+"""Command line, outputs, checkpoints / bit-identical restart, removal and failure handling."""
+
+import json
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from solvers.sph import cases
+from solvers.sph.__main__ import main
+from solvers.sph.output import load_checkpoint, open_frames, read_csv_table
+from solvers.sph.params import SPHParams
+from solvers.sph.particle_file import write_particle_file
+from solvers.sph.runner import RunOptions, run
+from solvers.sph.solver import Simulation, SPHError
+from solvers.sph.state import ParticleState
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture(scope="module")
+def small_dam(tmp_path_factory):
+    """A 2D dam break of 200 fluid particles (L = 5 cm, dx = L/10)."""
+    d = tmp_path_factory.mktemp("sph_io")
+    arrays, attrs = cases.dam_break_2d(column_width=0.05, dx=0.005)
+    return write_particle_file(d / "dam.nc", arrays, attrs), arrays, attrs
+
+
+def _final_state(out):
+    ck = sorted(Path(out).glob("checkpoints/ckpt_*.npz"))[-1]
+    d, meta = load_checkpoint(ck)
+    return d, meta
+
+
+def test_cli_outputs_and_bit_identical_restart(small_dam, tmp_path):
+    path, arrays, _ = small_dam
+    a, b = tmp_path / "a", tmp_path / "b"
+    common = ["--frame-interval", "0.01", "--diag-every", "5", "--quiet"]
+    assert main(["run", str(path), "--out", str(a), "--end-time", "0.04", *common]) == 0
+    assert main(["run", str(path), "--out", str(b), "--end-time", "0.02", *common]) == 0
+    assert main(["run", str(path), "--out", str(b), "--end-time", "0.04", "--restart", str(b),
+                 *common]) == 0
+    da, _ = _final_state(a)
+    db, meta = _final_state(b)
+    assert float(da["t"]) == float(db["t"]) and int(da["step"]) == int(db["step"]) > 100
+    for k in ("x", "y", "z", "vx", "vy", "vz", "rho", "pid"):
+        assert np.array_equal(da[f"state_{k}"], db[f"state_{k}"]), k  # bit-identical
+    # frames: one xarray time series; VTK collection with the same frames
+    ds = open_frames(a)
+    nf = int((arrays["kind"] == 0).sum())
+    assert ds.sizes["particle"] == nf and ds.sizes["time"] >= 5
+    assert np.all(np.diff(ds.time.values) > 0)
+    dsb = open_frames(b)
+    assert np.array_equal(ds.time.values, dsb.time.values)
+    assert np.array_equal(ds.x.values[-1], dsb.x.values[-1])
+    pvd = (a / "fluid.pvd").read_text()
+    assert pvd.count("<DataSet") == ds.sizes["time"]
+    import pyvista as pv
+
+    grid = pv.read(a / "vtk" / "fluid_000001.vtu")
+    assert grid.n_points == nf
+    assert np.allclose(np.asarray(grid["pressure"]), ds.p.values[1])
+    assert pv.read(a / "vtk" / "boundary.vtu").n_points == int((arrays["kind"] == 1).sum())
+    diag = read_csv_table(a / "diagnostics.csv")
+    assert set(diag) >= {"time", "dt", "kinetic_energy", "max_speed", "n_fluid", "fluid_mass",
+                         "removed"}
+    assert np.all(diag["n_fluid"] == nf) and np.all(diag["removed"] == 0)
+    # mass conserved to round-off: masses never change and no particle is lost
+    assert np.all(np.abs(diag["fluid_mass"] - diag["fluid_mass"][0]) <= 1e-12 * diag["fluid_mass"][0])
+    info = json.loads((a / "run_info.json").read_text())
+    assert info["status"] == "completed" and abs(info["mass_balance_rel"]) < 1e-12
+    assert "run from" in (a / "run.log").read_text()
+    # the restarted run's diagnostics continue the first part's
+    db_diag = read_csv_table(b / "diagnostics.csv")
+    assert np.all(np.diff(db_diag["time"]) >= 0) and db_diag["time"][-1] == pytest.approx(0.04, abs=1e-3)
+    # a restart keeps the stored options
+    assert main(["run", str(path), "--out", str(b), "--end-time", "0.05", "--restart", str(b),
+                 "--alpha", "0.3", "--quiet"]) == 2
+    stored = {k: v for k, v in meta["params"].items() if k != "c0"}
+    assert stored == {k: v for k, v in SPHParams().to_dict().items() if k != "c0"}
+
+
+def test_blowup_stops_naming_step_particle_position_and_writes_last_frame(small_dam, tmp_path):
+    _, arrays, attrs = small_dam
+    # a run that exceeds its speed limit (here set to 0.3 m/s) after some steps
+    sim = Simulation(ParticleState.from_arrays(arrays), attrs, SPHParams(max_speed=0.3))
+    with pytest.raises(SPHError) as e:
+        run(sim, tmp_path / "blow", RunOptions(end_time=0.2, vtk=False))
+    msg = str(e.value)
+    m = re.match(r"step (\d+), t=\S+ s: fluid particle (\d+) at \(([^)]*)\) m has speed", msg)
+    assert m, msg
+    step, pid = int(m.group(1)), int(m.group(2))
+    assert step > 10 and sim.step_count == step
+    frames = sorted((tmp_path / "blow" / "frames").glob("frame_*.nc"))
+    assert len(frames) == 2  # the initial frame and the state at failure, for inspection
+    last = xr.open_dataset(frames[-1])
+    speed = np.hypot(last.vx.sel(particle=pid).item(), last.vz.sel(particle=pid).item())
+    assert speed > 0.3 and last.x.sel(particle=pid).item() == pytest.approx(
+        float(m.group(3).split(",")[0]), rel=1e-5)
+    last.close()
+    info = json.loads((tmp_path / "blow" / "run_info.json").read_text())
+    assert info["status"].startswith("failed")
+    # an invalid input stops before the first step
+    bad = {k: v.copy() for k, v in arrays.items()}
+    i = int(np.flatnonzero(bad["kind"] == 0)[5])
+    bad["vx"][i] = 1.0e3
+    sim = Simulation(ParticleState.from_arrays(bad), attrs, SPHParams())
+    with pytest.raises(SPHError, match=rf"step 0, t=0 s: fluid particle {i} at .* has speed"):
+        run(sim, tmp_path / "blow0", RunOptions(end_time=0.01, vtk=False))
+
+
+def test_fixed_dt_is_checked_against_the_cfl_condition(small_dam, tmp_path):
+    path, _, attrs = small_dam
+    rc = main(["run", str(path), "--out", str(tmp_path / "dt"), "--end-time", "0.01",
+               "--dt", "0.001", "--quiet"])
+    assert rc == 2
+    log = (tmp_path / "dt" / "run.log").read_text()
+    assert "violates the cfl condition" in log
+    # a step below the limit runs
+    h, c0 = attrs["h"], attrs["c0"]
+    dt_ok = 0.2 * h / (1.2 * c0)
+    assert main(["run", str(path), "--out", str(tmp_path / "dt2"), "--end-time", str(20 * dt_ok),
+                 "--dt", repr(dt_ok), "--quiet", "--no-vtk"]) == 0
+
+
+def test_particles_leaving_the_domain_are_removed_and_counted(small_dam, tmp_path):
+    _, arrays, attrs = small_dam
+    arrays = {k: v.copy() for k, v in arrays.items()}
+    attrs = dict(attrs)
+    top = np.flatnonzero(arrays["kind"] == 0)
+    i = int(top[np.argmax(arrays["z"][top])])
+    arrays["z"][i] = 0.12  # a drop above the column, flying up out of the domain box
+    arrays["vz"][i] = 2.0
+    attrs["domain_max"] = [attrs["domain_max"][0], attrs["domain_max"][1], 0.125]
+    sim = Simulation(ParticleState.from_arrays(arrays), attrs, SPHParams())
+    info = run(sim, tmp_path / "rm", RunOptions(end_time=0.03, vtk=False))
+    d = read_csv_table(tmp_path / "rm" / "diagnostics.csv")
+    assert info["removed"] == 1 and d["removed"][-1] == 1
+    assert d["n_fluid"][-1] == d["n_fluid"][0] - 1
+    assert abs(info["mass_balance_rel"]) < 1e-14  # fluid + removed mass = initial
+
+
+def test_input_validation(small_dam, tmp_path):
+    _, arrays, attrs = small_dam
+    bad = {k: v.copy() for k, v in arrays.items()}
+    bad["y"][0] = 0.01
+    with pytest.raises(ValueError, match="x-z plane"):
+        Simulation(ParticleState.from_arrays(bad), attrs, SPHParams())
+    with pytest.raises(ValueError, match="density_diffusion"):
+        SPHParams(density_diffusion="foo")
+    assert main(["run", str(tmp_path / "missing.nc"), "--out", str(tmp_path / "m"),
+                 "--end-time", "1", "--quiet"]) == 2
+
+
+def test_runs_under_mpi4py_module_launcher(small_dam, tmp_path):
+    path, _, _ = small_dam
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    r = subprocess.run([sys.executable, "-m", "mpi4py", "-m", "solvers.sph", "run", str(path),
+                        "--out", str(tmp_path / "mpi"), "--end-time", "0.002", "--no-vtk",
+                        "--quiet"], cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert json.loads((tmp_path / "mpi" / "run_info.json").read_text())["status"] == "completed"

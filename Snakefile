@@ -40,6 +40,7 @@ include: "workflow/rules/seismic.smk"
 include: "workflow/rules/tsunami.smk"
 include: "workflow/rules/sph.smk"
 include: "workflow/rules/products.smk"
+include: "workflow/rules/validation.smk"
 
 
 rule all:

@@ -17,7 +17,8 @@ Pressure probes P1..P4 (z = 0.021, 0.061, 0.101, 0.141 m) sit on the box face th
 the solver interpolates the fluid pressure (Shepard) at dx/2 in front of the outermost layer of box
 particles (where the first fluid layer is), see solvers/sph/probes.py.
 
-    python scripts/validate_spheric2.py --out results/validation/spheric2 --dx 0.05 [--end-time 2]
+    python scripts/validate_spheric2.py --out results/validation/spheric2 --dx 0.05 \
+        [--end-time 2] [--variant default] [--variant study]
 """
 
 from __future__ import annotations
@@ -82,17 +83,23 @@ def build(out: Path, dx: float, hdx: float) -> tuple[Path, Path, dict]:
     return part, probes, info
 
 
-def run_solver(part: Path, probes: Path, run_dir: Path, end_time: float, solver_args: list[str],
-               threads: int | None) -> None:
+def run_cli(part: Path, run_dir: Path, end_time: float, solver_args: list[str],
+            threads: int | None) -> None:
+    """Run the solver's command line (the code path of the Snakemake rule) in a subprocess."""
     cmd = [sys.executable, "-m", "solvers.sph", "run", str(part), "--out", str(run_dir),
-           "--end-time", str(end_time), "--probes", str(probes), "--probe-interval", "0.001",
-           "--frame-interval", "0.05", "--checkpoint-minutes", "10", "--progress-seconds", "20",
+           "--end-time", repr(end_time), "--checkpoint-minutes", "10", "--progress-seconds", "20",
            *solver_args]
     if threads:
         cmd += ["--threads", str(threads)]
     log.info("running: %s", " ".join(cmd))
     env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     subprocess.run(cmd, check=True, cwd=ROOT, env=env)
+
+
+def run_solver(part: Path, probes: Path, run_dir: Path, end_time: float, solver_args: list[str],
+               threads: int | None) -> None:
+    run_cli(part, run_dir, end_time, ["--probes", str(probes), "--probe-interval", "0.001",
+                                      "--frame-interval", "0.05", *solver_args], threads)
 
 
 def compare(run_dir: Path, t_max: float = 2.0) -> dict:
@@ -105,8 +112,13 @@ def compare(run_dir: Path, t_max: float = 2.0) -> dict:
         ys = np.interp(te[sel], sim["time"], sim[name])
         ye = exp[col][sel]
         rms = float(np.sqrt(np.mean((ys - ye) ** 2)))
+        # both series averaged over 5 ms (the SPH pressure rings at the acoustic period ~ 2h/c0)
+        k = max(int(round(0.005 / np.median(np.diff(te)))), 1)
+        box = np.ones(k) / k
+        rms5 = float(np.sqrt(np.mean((np.convolve(ys, box, "same") - np.convolve(ye, box, "same"))
+                                     ** 2)))
         scale = float(np.max(np.abs(ye)))
-        out[name] = {"rms": rms, "rms_rel_to_peak": rms / scale, "exp_peak": scale,
+        out[name] = {"rms": rms, "rms_5ms": rms5, "rms_rel_to_peak": rms / scale, "exp_peak": scale,
                      "sim_peak": float(np.max(np.abs(ys))),
                      "t_sim_peak": float(te[sel][np.argmax(ys)]),
                      "t_exp_peak": float(te[sel][np.argmax(ye)])}
@@ -154,6 +166,9 @@ def conservation(run_dir: Path, attrs_case: dict) -> dict:
             "particle_steps_per_s": info["particle_steps_per_s"], "status": info["status"]}
 
 
+VARIANTS = {"default": [], "study": ["--density-diffusion", "none", "--alpha", "0"]}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", default="results/validation/spheric2")
@@ -161,35 +176,38 @@ def main(argv=None) -> int:
     ap.add_argument("--hdx", type=float, default=1.3)
     ap.add_argument("--end-time", type=float, default=2.0)
     ap.add_argument("--threads", type=int, default=None)
-    ap.add_argument("--tag", default="default", help="name of this variant (sub-folder)")
-    ap.add_argument("--skip-run", action="store_true", help="only compare and plot an existing run")
+    ap.add_argument("--variant", action="append", choices=sorted(VARIANTS), default=None,
+                    help="default (the solver's defaults) and/or study (no delta-SPH, alpha = 0)")
+    ap.add_argument("--skip-run", action="store_true", help="only compare and plot existing runs")
     ap.add_argument("--log", default=None)
-    ap.add_argument("solver_args", nargs="*", help="extra solver options after --")
     a = ap.parse_args(argv)
     _logging(a.log)
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
-    run_dir = out / a.tag
     part, probes, info = build(out, a.dx, a.hdx)
-    log.info("SPHERIC 2 at dx=%g m: %s", a.dx, info)
-    t0 = time.monotonic()
-    if not a.skip_run:
-        run_solver(part, probes, run_dir, a.end_time, a.solver_args, a.threads)
     _, attrs_case = cases.spheric_test2(dx=a.dx, hdx=a.hdx)
-    metrics = compare(run_dir, t_max=min(2.0, a.end_time))
-    cons = conservation(run_dir, attrs_case)
-    result = {"case": "spheric_test2", "dx": a.dx, "hdx": a.hdx, "tag": a.tag,
-              "solver_args": a.solver_args, "build": info, "rms_0_2s": metrics, **cons,
-              "script_wall_s": time.monotonic() - t0}
-    plot(run_dir, out / f"spheric2_{a.tag}.png", metrics,
-         f"SPHERIC Test 2, dx = {a.dx:g} m, h = {a.hdx:g} dx, {info['particles']} particles "
-         f"({a.tag}: {' '.join(a.solver_args) or 'defaults'})", t_max=min(2.0, a.end_time))
-    (out / f"metrics_{a.tag}.json").write_text(json.dumps(result, indent=1))
-    for k, v in metrics.items():
-        log.info("%s: RMS %.4g (%.1f%% of the experimental peak %.4g)", k, v["rms"],
-                 100 * v["rms_rel_to_peak"], v["exp_peak"])
-    log.info("mass balance %.3g (relative), removed %d, wall crossings %d",
-             cons["mass_balance_rel"], cons["removed"], cons["max_wall_crossings_in_frames"])
+    log.info("SPHERIC 2 at dx=%g m: %s", a.dx, info)
+    t_cmp = min(2.0, a.end_time)
+    for v in a.variant or ["default"]:
+        run_dir = out / v
+        t0 = time.monotonic()
+        if not a.skip_run:
+            run_solver(part, probes, run_dir, a.end_time, VARIANTS[v], a.threads)
+        metrics = compare(run_dir, t_max=t_cmp)
+        cons = conservation(run_dir, attrs_case)
+        result = {"case": "spheric_test2", "dx": a.dx, "hdx": a.hdx, "variant": v,
+                  "solver_args": VARIANTS[v], "build": info, "rms_0_2s": metrics, **cons,
+                  "script_wall_s": time.monotonic() - t0}
+        plot(run_dir, out / f"spheric2_{v}.png", metrics,
+             f"SPHERIC Test 2, dx = {a.dx:g} m, h = {a.hdx:g} dx, {info['particles']} particles "
+             f"({v}: {' '.join(VARIANTS[v]) or 'solver defaults'})", t_max=t_cmp)
+        (out / f"metrics_{v}.json").write_text(json.dumps(result, indent=1))
+        for k, m in metrics.items():
+            log.info("%s %s: RMS %.4g (%.1f%% of the experimental peak %.4g; %.4g after a 5 ms "
+                     "running mean)", v, k, m["rms"], 100 * m["rms_rel_to_peak"], m["exp_peak"],
+                     m["rms_5ms"])
+        log.info("%s: mass balance %.3g (relative), removed %d, wall crossings %d", v,
+                 cons["mass_balance_rel"], cons["removed"], cons["max_wall_crossings_in_frames"])
     return 0
 
 

@@ -1,0 +1,154 @@
+"""SPH throughput and memory benchmark: SPHERIC Test 2 at dx = 0.02 m, h = 1.3 dx.
+
+PySPH's ``dam_break_3d`` (the peer baseline) uses the same case, resolution and kernel support; this
+solver's particle model has ceil(2h/dx) = 3 layers of dynamic boundary particles (PySPH: 1 layer plus
+its own boundary treatment), so its particle count is larger; both figures are reported.
+
+Measured in a child process: after the numba kernels are loaded (a tiny warm-up case), the peak RSS
+is reset (``/proc/self/clear_refs``), the particle file is read and the solver set up, 2 warm-up
+steps and then ``--steps`` timed steps run (each step = two rate evaluations, like PySPH's EPEC).
+Reported: particle-steps per second (all particles / fluid only), per thread, and the peak memory
+increase per particle (bytes).
+
+    python benchmarks/bench_sph.py [--steps 20] [--threads N] [--pysph [--pysph-tf 0.004]]
+
+``--pysph`` runs ``/work/shared/bench/pysph_spheric2.sh`` in the same command with the same thread
+count and prints both figures and their ratio.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+PYSPH = Path("/work/shared/bench/pysph_spheric2.sh")
+
+
+def _status(key: str) -> int:
+    """A /proc/self/status field in bytes (VmRSS, VmHWM)."""
+    txt = Path("/proc/self/status").read_text()
+    return int(re.search(rf"^{key}:\s+(\d+) kB", txt, re.M).group(1)) * 1024
+
+
+def child(a) -> dict:
+    import numba
+    import numpy as np
+
+    from solvers.sph import cases
+    from solvers.sph.params import SPHParams
+    from solvers.sph.solver import Simulation
+    from solvers.sph.state import ParticleState
+
+    threads = a.threads or numba.config.NUMBA_NUM_THREADS
+    # warm-up: load (or compile) every kernel on a tiny 3D case
+    arrays, attrs = cases.spheric_test2(dx=0.1)
+    warm = Simulation(ParticleState.from_arrays(arrays), attrs, SPHParams())
+    warm.use_threads(threads)
+    for _ in range(2):
+        warm.step()
+    warm.diagnostics()
+    del warm, arrays
+    import gc
+
+    gc.collect()
+    try:
+        Path("/proc/self/clear_refs").write_text("5")  # reset the peak RSS to the current RSS
+        reset = True
+    except OSError:
+        reset = False
+    base = _status("VmRSS")
+    t0 = time.perf_counter()
+    sim = Simulation.from_particle_file(a.particles, SPHParams())
+    sim.use_threads(threads)
+    n = sim.state.n
+    n_fluid = int(np.count_nonzero(sim.state.kind == 0))
+    for _ in range(2):
+        sim.step()
+    t_setup = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    c0 = time.process_time()
+    for _ in range(a.steps):
+        sim.step()
+    wall = time.perf_counter() - t0
+    cpu = time.process_time() - c0
+    peak = _status("VmHWM")
+    ps = n * a.steps / wall
+    return {"particles": n, "fluid": n_fluid, "boundary": n - n_fluid, "steps": a.steps,
+            "threads": threads, "wall_s": wall, "cpu_s": cpu, "setup_s": t_setup,
+            "particle_steps_per_s": ps, "per_thread": ps / threads,
+            "fluid_particle_steps_per_s": n_fluid * a.steps / wall,
+            "peak_rss_increase_bytes": peak - base, "bytes_per_particle": (peak - base) / n,
+            "peak_reset": reset, "simulated_time_s": sim.t, "dt_last": sim.dt_last,
+            "nproc": os.cpu_count()}
+
+
+def run_pysph(threads: int, tf: float) -> dict:
+    r = subprocess.run(["bash", str(PYSPH), repr(tf), str(threads)], capture_output=True, text=True)
+    line = [ln for ln in r.stdout.splitlines() if ln.startswith("pysph")]
+    if r.returncode != 0 or not line:
+        raise RuntimeError(f"{PYSPH} failed ({r.returncode}): {r.stderr[-2000:]}")
+    vals = dict(re.findall(r"(\w+)=([\d.e+-]+)", line[0]))
+    return {"line": line[0], **{k: float(v) for k, v in vals.items()}}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--dx", type=float, default=0.02)
+    ap.add_argument("--hdx", type=float, default=1.3)
+    ap.add_argument("--steps", type=int, default=20)
+    ap.add_argument("--threads", type=int, default=None)
+    ap.add_argument("--out", default=str(ROOT / "benchmarks" / "out" / "sph"))
+    ap.add_argument("--pysph", action="store_true", help="also run the PySPH peer benchmark")
+    ap.add_argument("--pysph-tf", type=float, default=0.004, help="PySPH final time (s)")
+    ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--particles", default=None, help=argparse.SUPPRESS)
+    a = ap.parse_args(argv)
+    if a.child:
+        print(json.dumps(child(a)))
+        return 0
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    part = out / f"spheric2_dx{a.dx:g}_hdx{a.hdx:g}.nc"
+    if not part.exists():
+        from solvers.sph import cases
+        from solvers.sph.particle_file import write_particle_file
+
+        arrays, attrs = cases.spheric_test2(dx=a.dx, hdx=a.hdx)
+        write_particle_file(part, arrays, attrs)
+    cmd = [sys.executable, __file__, "--child", "--particles", str(part), "--steps", str(a.steps)]
+    if a.threads:
+        cmd += ["--threads", str(a.threads)]
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    r = subprocess.run(cmd, capture_output=True, text=True, env=env)
+    if r.returncode != 0:
+        print(r.stderr, file=sys.stderr)
+        return r.returncode
+    res = json.loads(r.stdout.strip().splitlines()[-1])
+    print(f"solvers.sph SPHERIC 2 dx={a.dx:g} h={a.hdx:g}dx: particles={res['particles']} "
+          f"(fluid {res['fluid']}) steps={res['steps']} wall_s={res['wall_s']:.2f} "
+          f"threads={res['threads']} particle_steps_per_s={res['particle_steps_per_s']:.4g} "
+          f"per_thread={res['per_thread']:.4g} fluid_particle_steps_per_s="
+          f"{res['fluid_particle_steps_per_s']:.4g} bytes_per_particle={res['bytes_per_particle']:.0f}")
+    result = {"solvers.sph": res}
+    if a.pysph:
+        py = run_pysph(res["threads"], a.pysph_tf)
+        print(py["line"])
+        ratio = res["per_thread"] / py["per_thread"]
+        print(f"ratio (per thread, particle-steps/s): {ratio:.2f} x PySPH")
+        result["pysph"] = py
+        result["ratio_per_thread"] = ratio
+    (out / "bench_sph.json").write_text(json.dumps(result, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,42 @@
+# Validation of the SPH solver (workflow/rules/validation.smk; scripts/validate_*.py).
+$schema: "https://json-schema.org/draft/2020-12/schema"
+type: object
+properties:
+  validation:
+    type: object
+    additionalProperties: false
+    default: {}
+    description: "SPH validation cases (targets validate_hydrostatic, validate_dambreak, validate_spheric2, validation); outputs in <results_dir>/validation/"
+    properties:
+      threads:
+        type: integer
+        minimum: 1
+        default: 2
+        description: "numba threads of each validation run"
+      hydrostatic:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: "2D still-water tank"
+        properties:
+          depth: {type: number, exclusiveMinimum: 0, default: 0.1, description: "water depth H (m)"}
+          width: {type: number, exclusiveMinimum: 0, default: 0.2, description: "tank width (m)"}
+          resolution: {type: integer, minimum: 4, default: 20, description: "H / dx (particle layers)"}
+          end_time: {type: number, exclusiveMinimum: 0, default: 4.0, description: "simulated time (s)"}
+      dambreak:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: "2D dam break, column L wide and 2L high (Martin & Moyce 1952, Koshizuka & Oka 1996)"
+        properties:
+          column_width: {type: number, exclusiveMinimum: 0, default: 0.1, description: "L (m)"}
+          resolution: {type: integer, minimum: 4, default: 40, description: "L / dx (the pytest case: 20)"}
+      spheric2:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: "SPHERIC Test 2, 3D dam break on a box (Kleefsman et al. 2005)"
+        properties:
+          dx: {type: number, exclusiveMinimum: 0, default: 0.05, description: "particle spacing (m); 0.05: about 22,000 particles, ~10 min on 2 cores"}
+          hdx: {type: number, exclusiveMinimum: 0, default: 1.3, description: "h / dx"}
+          end_time: {type: number, exclusiveMinimum: 0, default: 2.0, description: "simulated time (s); RMS errors over the first 2 s"}

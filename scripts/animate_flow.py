@@ -8,8 +8,8 @@ in the shown frames of this case (an animation depends on its own case only, so 
 damage settings never redraws the intact case). ``size`` is the image size in pixels; particles per
 image are capped at ``max_points`` (random subsample, drawing only).
 
-The scene, camera and point size are those of :mod:`scripts.plot_flow`; one plotter is reused for
-every image, only the particles change.
+The scene, camera, point size and renderer are those of :mod:`scripts.plot_flow` (one plotter for
+every image; only the particles change).
 """
 
 import logging
@@ -22,9 +22,8 @@ from ccd.atomic import atomic_path
 from ccd.errors import CCDError
 from ccd.grid import read_grid
 from ccd.shape import read_buildings
-from scripts.plot_flow import (BUILDING_COLOUR, COLLAPSED_COLOUR, SPEED_CMAP, TERRAIN_COLOUR, CityScene,
-                               camera_for, frame_index, point_size_px, read_fluid, speed_limit)
-from scripts.rendering import new_plotter
+from scripts.plot_flow import (SPEED_SAMPLE, CityScene, FlowRenderer, camera_for, frame_index,
+                               point_size_px, read_fluid, sample_speeds, speed_limit)
 
 log = logging.getLogger("animate_flow")
 pv.OFF_SCREEN = True
@@ -67,44 +66,25 @@ def animate_flow(frames_dir, elevation_path, buildings_path, out_gif, case: str 
     layer = read_buildings(buildings_path)
     index = frame_index(frames_dir)
     sel = [index[k] for k in pick_frames(len(index), max_frames)]
-    fluid = [read_fluid(p) for _, p in sel]
-    vmax = float(speed_max) if speed_max else speed_limit(fluid)
+    rng = np.random.default_rng(0)
+    # two passes over the frames (subsampled speeds for the colour limit, then drawing) so that only
+    # one frame is in memory at a time
+    vmax = (float(speed_max) if speed_max else
+            speed_limit([sample_speeds(read_fluid(p), SPEED_SAMPLE, rng) for _, p in sel]))
     clim = (0.0, vmax)
     # a terrain vertex every ~2 pixels is all an image of this size shows
     scene = CityScene(ds, layer, max_cells=max(50, size[0] // 2))
     camera = camera_for(scene.bounds, margin=0.8)
-    dx = next((f["dx"] for f in fluid if np.isfinite(f["dx"])), spec.dx)
+    dx = read_fluid(sel[0][1])["dx"]
+    dx = dx if np.isfinite(dx) else spec.dx
     psize = point_size_px(spec.bounds[2] - spec.bounds[0], dx, size[0])
-    rng = np.random.default_rng(0)
-    p = new_plotter(size)
-    p.add_mesh(scene.terrain, color=TERRAIN_COLOUR, smooth_shading=True)
-    if scene.buildings.n_points:
-        p.add_mesh(scene.buildings, scalars="value", cmap=[BUILDING_COLOUR, COLLAPSED_COLOUR],
-                   clim=[0.0, 1.0], show_scalar_bar=False)
     bar = {"title": "speed (m/s)", "color": "black", "vertical": True, "position_x": 0.86,
            "position_y": 0.25, "width": 0.07, "height": 0.5, "title_font_size": 12,
            "label_font_size": 10, "n_labels": 5, "fmt": "%.1f"}
-    # One particle mesh whose content is replaced per image: adding and removing actors would
-    # re-render the scene each time.
-    cloud = pv.PolyData(np.zeros((1, 3)))
-    cloud["speed"] = np.zeros(1)
-    p.add_mesh(cloud, scalars="speed", cmap=SPEED_CMAP, clim=list(clim), point_size=psize,
-               render_points_as_spheres=True, scalar_bar_args=bar)
-    clock = p.add_text("", color="black", font_size=11, position="upper_left")
-    p.camera_position = camera
-    images = []
-    for (t, _), f in zip(sel, fluid):
-        pts, spd = scene.local_points(f, max_points, rng)
-        if pts.shape[0] == 0:   # every particle left the domain: keep the timing, draw nothing
-            pts, spd = np.full((1, 3), np.nan), np.zeros(1)
-        new = pv.PolyData(pts)
-        new["speed"] = spd
-        cloud.copy_from(new)
-        cloud.set_active_scalars("speed")
-        clock.SetText(2, f"{case}: t = {t:6.2f} s")   # corner 2: upper left
-        p.render()   # screenshot() alone returns the last rendered image
-        images.append(np.asarray(p.screenshot(return_img=True))[..., :3].copy())
-    p.close()
+    r = FlowRenderer(scene, clim, camera, size, psize, scalar_bar=bar, clock=True)
+    images = [r.render(*scene.local_points(read_fluid(p), max_points, rng), text=f"{case}: t = {t:6.2f} s")
+              for t, p in sel]
+    r.close()
     with atomic_path(out_gif) as tmp:
         kw = {"duration": 1000.0 / fps, "loop": 0}
         if history:

@@ -48,6 +48,7 @@ TERRAIN_COLOUR = "#d8d0bd"
 BUILDING_COLOUR = "#b0b0b0"
 COLLAPSED_COLOUR = "#8b5a2b"
 SPEED_UNITS = "m s-1"
+SPEED_SAMPLE = 200_000   # speeds per frame for the colour limit's percentile
 
 
 # ------------------------------------------------------------------------------------------ frames
@@ -150,6 +151,12 @@ def frame_at(index: list[tuple[float, Path]], t: float, tol: float = TIME_TOL) -
     return path
 
 
+def sample_speeds(fluid: dict, n: int, rng) -> dict:
+    """``fluid`` with at most ``n`` randomly chosen speeds (enough for a percentile)."""
+    v = fluid["speed"]
+    return {"speed": v if v.size <= n else rng.choice(v, n, replace=False)}
+
+
 def speed_limit(frames: list[dict], percentile: float = 99.5) -> float:
     """Upper colour limit (m s-1): the ``percentile`` of the speeds, rounded up to 2 significant digits."""
     speeds = [f["speed"] for f in frames if f["speed"].size]
@@ -159,7 +166,7 @@ def speed_limit(frames: list[dict], percentile: float = 99.5) -> float:
     if not v > 0:
         return 1.0
     mag = 10.0 ** (math.floor(math.log10(v)) - 1)
-    return math.ceil(v / mag) * mag
+    return round(math.ceil(v / mag - 1e-9) * mag, 12)   # 1e-9: 3.9 / 0.1 is 38.99999999999999
 
 
 # ------------------------------------------------------------------------------------------ scene
@@ -313,25 +320,45 @@ def window_outline(ds, window: Window, origin, lift: float = 1.0, n: int = 50) -
     return pv.lines_from_points(np.vstack([pts, pts[:1]]))
 
 
-def render_panel(scene: CityScene, points: np.ndarray, speed: np.ndarray, clim, camera,
-                 size=(900, 620), point_size: float = 4.0, outline=None) -> np.ndarray:
-    """One panel as an RGB image (height, width, 3); ``outline``: a line mesh drawn in red."""
-    p = new_plotter(size)
-    if outline is not None:
-        p.add_mesh(outline, color="red", line_width=3)
-    p.add_mesh(scene.terrain, color=TERRAIN_COLOUR, smooth_shading=True)
-    if scene.buildings.n_points:
-        p.add_mesh(scene.buildings, scalars="value", cmap=[BUILDING_COLOUR, COLLAPSED_COLOUR],
-                   clim=[0.0, 1.0], show_scalar_bar=False)
-    if points.shape[0]:
-        cloud = pv.PolyData(points)
-        cloud["speed"] = speed
-        p.add_mesh(cloud, scalars="speed", cmap=SPEED_CMAP, clim=list(clim), point_size=point_size,
-                   render_points_as_spheres=True, show_scalar_bar=False)
-    p.camera_position = camera
-    img = p.screenshot(return_img=True)
-    p.close()
-    return np.asarray(img)[..., :3]
+class FlowRenderer:
+    """Renders the particles of successive frames over one scene with one plotter: the terrain and
+    buildings are added once and only the particle mesh changes (a new plotter, or adding and
+    removing actors, costs a render each)."""
+
+    def __init__(self, scene: CityScene, clim, camera, size=(900, 620), point_size: float = 4.0,
+                 outline=None, scalar_bar: dict | None = None, clock: bool = False):
+        self.plotter = p = new_plotter(size)
+        if outline is not None:
+            p.add_mesh(outline, color="red", line_width=3)
+        p.add_mesh(scene.terrain, color=TERRAIN_COLOUR, smooth_shading=True)
+        if scene.buildings.n_points:
+            p.add_mesh(scene.buildings, scalars="value", cmap=[BUILDING_COLOUR, COLLAPSED_COLOUR],
+                       clim=[0.0, 1.0], show_scalar_bar=False)
+        self.cloud = pv.PolyData(np.full((1, 3), np.nan))
+        self.cloud["speed"] = np.zeros(1)
+        p.add_mesh(self.cloud, scalars="speed", cmap=SPEED_CMAP, clim=list(clim), point_size=point_size,
+                   render_points_as_spheres=True, show_scalar_bar=scalar_bar is not None,
+                   scalar_bar_args=scalar_bar or {})
+        self.clock = p.add_text("", color="black", font_size=11, position="upper_left") if clock else None
+        p.camera_position = camera
+        self.camera = camera
+
+    def render(self, points: np.ndarray, speed: np.ndarray, text: str | None = None) -> np.ndarray:
+        """One image (height, width, 3) of these particles (local frame) coloured by ``speed``."""
+        if points.shape[0] == 0:   # no particle in view: draw none (a NaN point is not drawn)
+            points, speed = np.full((1, 3), np.nan), np.zeros(1)
+        new = pv.PolyData(points)
+        new["speed"] = speed
+        self.cloud.copy_from(new)
+        self.cloud.set_active_scalars("speed")
+        if self.clock is not None and text is not None:
+            self.clock.SetText(2, text)   # corner 2: upper left
+        self.plotter.camera_position = self.camera
+        self.plotter.render()   # screenshot() alone returns the last rendered image
+        return np.asarray(self.plotter.screenshot(return_img=True))[..., :3].copy()
+
+    def close(self) -> None:
+        self.plotter.close()
 
 
 # ------------------------------------------------------------------------------------------ figure
@@ -410,15 +437,20 @@ def plot_flow(frames_dirs: dict, elevation_path, buildings_paths: dict, overview
     indexes = {c: frame_index(frames_dirs[c]) for c in cases}
     chosen = choose_times(common_times([indexes[c] for c in cases]), n_times, times)
     log.info("snapshot times: %s s", ", ".join(f"{t:g}" for t in chosen))
-    fluid = {(c, t): read_fluid(frame_at(indexes[c], t)) for c in cases for t in chosen}
-    vmax = float(speed_max) if speed_max else speed_limit(list(fluid.values()))
+    paths = {(c, t): frame_at(indexes[c], t) for c in cases for t in chosen}
+    # Frames are read when drawn (a full-resolution frame is ~10^7 numbers); the colour limit comes
+    # from a first pass over subsampled speeds.
+    rng = np.random.default_rng(0)
+    vmax = (float(speed_max) if speed_max else
+            speed_limit([sample_speeds(read_fluid(p), SPEED_SAMPLE, rng) for p in paths.values()]))
+    last = [read_fluid(paths[(c, chosen[-1])]) for c in cases]
     clim = (0.0, vmax)
-    dx = next((f["dx"] for f in fluid.values() if np.isfinite(f["dx"])), spec.dx)
+    dx = next((f["dx"] for f in last if np.isfinite(f["dx"])), spec.dx)
     cc = closeup or {}
     centre = None if cc.get("x") is None or cc.get("y") is None else (cc["x"], cc["y"])
     window = closeup_window(spec, [layers[c] for c in reversed(cases)], centre, cc.get("half_width"),
-                            fluid=[fluid[(c, chosen[-1])] for c in cases], dx=dx)
-    rng = np.random.default_rng(0)
+                            fluid=last, dx=dx)
+    del last
     info = {"times": chosen, "clim": clim, "window": window}
     any_collapsed = any("collapsed" in layers[c].attrs and np.any(layers[c].attrs["collapsed"])
                         for c in cases)
@@ -428,13 +460,12 @@ def plot_flow(frames_dirs: dict, elevation_path, buildings_paths: dict, overview
         width_m = spec.bounds[2] - spec.bounds[0] if win is None else win.width
         psize = point_size_px(width_m, dx, panel_size[0])
         outline = window_outline(ds, window, scenes[cases[0]].origin) if win is None else None
-        images = []
-        for t in chosen:
-            row = []
-            for c in cases:
-                pts, spd = scenes[c].local_points(fluid[(c, t)], max_points, rng)
-                row.append(render_panel(scenes[c], pts, spd, clim, camera, panel_size, psize, outline))
-            images.append(row)
+        images = [[None] * len(cases) for _ in chosen]
+        for k, c in enumerate(cases):
+            r = FlowRenderer(scenes[c], clim, camera, panel_size, psize, outline)
+            for i, t in enumerate(chosen):
+                images[i][k] = r.render(*scenes[c].local_points(read_fluid(paths[(c, t)]), max_points, rng))
+            r.close()
         where = ("whole domain, red: the close-up" if win is None else
                  f"{win.width:.0f} m x {win.height:.0f} m around ({(win.xmin + win.xmax) / 2:.0f}, "
                  f"{(win.ymin + win.ymax) / 2:.0f}) m")

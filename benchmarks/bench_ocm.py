@@ -76,11 +76,11 @@ def generated(nb, seed=1):
     return sks, cfg
 
 
-def city():
+def city(layer=None):
     from ccd.shape import read_buildings
     from scripts.build_ocm_models import build_skeletons
 
-    shp = ROOT / "results" / "merewether" / "ccd" / "buildings_intact.shp"
+    shp = Path(layer) if layer else ROOT / "results" / "merewether" / "ccd" / "buildings_intact.shp"
     if not shp.exists():
         raise SystemExit(f"{shp} missing: run `snakemake build_buildings` first")
     cfg = DesignConfig()
@@ -129,11 +129,13 @@ def main():
     ap.add_argument("--pga", type=float, default=6.0)
     ap.add_argument("--output-dt", type=float, default=1.0)
     ap.add_argument("--mpi", type=int, default=0)
+    ap.add_argument("--layer", default=None, help="CCD building layer of the city case (default: "
+                    "results/merewether/ccd/buildings_intact.shp)")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         motion = record(args.duration, args.pga, tmp)
         if args.case in ("city", "both"):
-            bench("city", city, motion, args, tmp)
+            bench("city", lambda: city(args.layer), motion, args, tmp)
         if args.case in ("generated", "both"):
             bench("generated", lambda: generated(args.buildings), motion, args, tmp)
 

@@ -127,3 +127,21 @@ def test_mpi_run_equals_single_process(models, tmp_path):
         np.testing.assert_array_equal(a[k].values, b[k].values)
     assert json.loads(b.attrs["summary"])["ranks"] == 2
     assert "on 2 rank(s)" in (tmp_path / "mpi.log").read_text()
+
+
+def test_substepping_rescues_steps_whose_newton_iterations_fail():
+    # With only 2 Newton iterations per step, some steps (branch changes of the Takeda springs)
+    # cannot converge: without sub-stepping they are accepted unconverged and counted; with
+    # halving (up to 2^6 sub-steps) every record step converges and the peak drift equals the
+    # fully converged one (same equations; 1e-3 covers the finer steps of the rescued ones).
+    sk = design_building(1, 20.0, 14.0, 250.0, 10.5, 3, CFG)
+    m = StoreyModel.from_buildings([condense_building(sk, CFG)])
+    ae, an, dt, _ = load_motion(MOTION, scale_pga=8.0, duration=40.0)
+    ref = simulate(m, ae, an, dt, SolverOptions())
+    assert ref.counts[0, 0] == 0
+    bare = simulate(m, ae, an, dt, SolverOptions(max_iter=2, max_level=0))
+    assert bare.counts[0, 0] > 0
+    rescued = simulate(m, ae, an, dt, SolverOptions(max_iter=2, max_level=6))
+    assert rescued.counts[0, 0] == 0 and rescued.counts[0, 2] >= 1
+    assert rescued.counts[0, 1] > ae.size - 1  # more solver steps than record steps
+    assert rescued.drift_max.max() == pytest.approx(ref.drift_max.max(), rel=1e-3)

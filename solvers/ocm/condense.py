@@ -24,8 +24,10 @@ shear-type model" of Japanese design practice, derived here from the members:
 5. **Yield-secant stiffness** ``K_y,i``: the same static analysis with every member end spring at its
    secant flexibility at yield (``theta_y / M_y``, i.e. every member at Sugano's ``alpha_y``
    times its elastic stiffness); ``K_y,i = Q_i / delta_i``.
-6. **Flexural storey spring** (Takeda): cracking (``Q_c / K_e``, ``Q_c``), yield (``Q_y / K_y``,
-   ``Q_y``), post-yield stiffness ``post_yield_ratio * K_e`` (``Q_c <= 0.8 Q_y`` enforced).
+6. **Flexural storey spring**: cracking (``Q_c / K_e``, ``Q_c``), yield (``Q_y / K_y``, ``Q_y``),
+   post-yield stiffness ``post_yield_ratio * K_e`` (``Q_c <= 0.8 Q_y`` enforced). Its hysteresis is
+   the Takeda model too (:mod:`solvers.ocm.takeda`; Takeda et al. calibrated it on RC members
+   failing in flexure), with the member springs' unloading exponent.
 7. **Shear storey spring** (Takeda), in series: the storey's column shear springs in parallel:
    ``k_s = sum G A / (kappa h)``, cracking ``sum Q_c``, ultimate ``sum Q_su`` at the storey drift
    ``gamma_u h`` (at least twice the elastic drift at ``Q_su``), then ``shear_post_ratio * k_s``.

@@ -33,9 +33,16 @@ No. 1793 (1980))
   ``M_E`` (columns), shear reinforcement from the short-term allowable shear; (3) the ultimate shear
   strength exceeds 1.1 times the shear at flexural yielding of the member (the code's condition that
   members fail in flexure, not shear, for a ductile frame: MLIT Notification No. 594 (2007)).
-* Sizing: columns square, ``D_c >= D_c,min`` and long-term axial ratio ``N / (b D F_c) <= 1/3``;
-  beams ``D_b >= span / 10``, ``b_b = D_b / 2`` (>= 0.3 m, <= ``D_c``); all columns alike and all
-  beams alike in a building. When a check fails both grow by 50 mm. Reinforcement is chosen per
+* Analysis for the checks: per direction, the parallel frames lumped into one planar frame (rigid
+  diaphragm; :mod:`solvers.ocm.frame` with rigid joint zones, shear and axial deformation, gross
+  sections, slab factor on beams); the lumped member forces are shared by the parallel members in
+  proportion to their flexural rigidity (seismic) or tributary load (gravity). A column is checked
+  for the larger of its two directions' seismic moments (no biaxial interaction) with its long-term
+  axial force; gravity moments of columns are neglected.
+* Sizing (defaults; all configurable): columns square, ``D_c >= 0.55`` m and long-term axial ratio
+  ``N / (b D F_c) <= 1/3``; beams ``D_b >= max(0.55 m, 0.11 x longest span)``, ``b_b = D_b / 2``
+  (>= 0.35 m, <= ``D_c``) -- Japanese practice for RC frames; all columns alike and all beams
+  alike in a building. When a check fails both grow by 50 mm. Reinforcement is chosen per
   storey (columns) and per floor and direction (beams), at least the code minimum.
 
 Member properties (AIJ: "Standard for Structural Calculation of Reinforced Concrete Structures",

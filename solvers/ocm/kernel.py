@@ -10,12 +10,16 @@ Newton on ``Q_b(x) = Q_s(delta - x)``, both monotone).
 
 Time integration: Newmark average acceleration (gamma = 1/2, beta = 1/4) in relative displacements,
 ``M a + C v + R(u) = -M 1 a_g``, with full Newton iterations from the committed state (the tangent
-of the chain is tridiagonal: Thomas algorithm). The record step is divided into ``nsub`` solver steps
-with the ground acceleration interpolated linearly. A solver step whose Newton iterations do not
-converge in ``max_iter`` is retried from the state at the start of the record step with twice as
-many sub-steps, up to ``2 ** max_level`` times as many; a record step that still fails is accepted
-and counted in ``failures``. Damping ``C = a0 M + a1 K0`` (``K0`` the initial elastic chain
-stiffness, without P-Delta): stiffness-proportional (a0 = 0) or Rayleigh.
+of the chain is tridiagonal: Thomas algorithm). Iteration 0 starts at ``u_n`` with the committed
+storey shears and tangents (no state determination); each later iteration walks every spring from
+its committed state to the trial deformation (:func:`solvers.ocm.takeda.walk`), and the trial states
+of the converged iterate become the committed ones. Convergence: max residual force at most
+``tol`` times the building's weight. The record step is divided into ``nsub`` solver steps with the
+ground acceleration interpolated linearly. When a solver step does not converge in ``max_iter``
+iterations, the record step of that direction is redone from its start with twice as many sub-steps,
+up to ``2 ** max_level`` times as many; a record step that still fails is accepted and counted in
+``failures``. Damping ``C = a0 M + a1 K0`` (``K0`` the initial elastic chain stiffness, without
+P-Delta): stiffness-proportional (a0 = 0) or Rayleigh.
 
 The kernel is called on windows of record steps ``[k0, k1)`` so that the driver can report progress;
 all state lives in the arrays passed in.

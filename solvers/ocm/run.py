@@ -144,7 +144,8 @@ def run(models_path, motion_paths, out_path, opt: SolverOptions | None = None, f
            "disp": np.zeros((nf, 2, nout), np.float32), "disp_peak": np.zeros((nf, 2)),
            "residual": np.zeros((nf, 2)), "time": None}
     for k in BUILDING_OUT:
-        out.setdefault(k, np.zeros(nb))
+        out.setdefault(k, np.zeros(nb, np.int64) if k in ("failures", "solver_steps")
+                       else np.zeros(nb))
     for k in ("storey_drift_max", "storey_drift_max_x", "storey_drift_max_y"):
         out[k] = np.zeros(nf)
     walls = []

@@ -1,6 +1,5 @@
 """Arrow (iii) skeleton generator: design check, period, condensation, model file, bad input."""
 
-import math
 
 import netCDF4
 import numpy as np

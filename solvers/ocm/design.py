@@ -101,7 +101,7 @@ an axial spring ``EA / L``. The solver condenses these members to storey springs
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
@@ -380,7 +380,6 @@ def design_building(bid, lx, ly, area, height, storeys, cfg: DesignConfig, angle
     Gm = E / (2 * (1 + cfg.poisson))
     sy_nom, sy = cfg.steel_yield, cfg.steel_yield * cfg.steel_strength_factor
     swy = cfg.stirrup_yield
-    nratio = cfg.steel_modulus / E
     span_max = max(np.diff(xs).max(), np.diff(ys).max())
     Dc = _ceil_step(max(cfg.column_min, math.sqrt(Ncol.max() / (cfg.axial_ratio_max * fc))),
                     cfg.size_step)
@@ -417,7 +416,8 @@ def design_building(bid, lx, ly, area, height, storeys, cfg: DesignConfig, angle
         for dirn, (lines, par, phi, tperp) in enumerate(((xs, my, phi_y, ty), (ys, mx, phi_x, tx))):
             m = lines.size
             col = dict(EI=np.full((n, m), par * E * Ic), EA=np.full((n, m), par * E * Ac),
-                       GAs=np.full((n, m), par * Gm * Ac / cfg.kappa), ra=np.broadcast_to(rz_cb, (n, m)).copy(),
+                       GAs=np.full((n, m), par * Gm * Ac / cfg.kappa),
+                       ra=np.broadcast_to(rz_cb, (n, m)).copy(),
                        rb=np.broadcast_to(rz_ct, (n, m)).copy())
             beam_q = 0.5 * rho * w * tperp  # per parallel line, N/m
             beam = dict(EI=np.full((n, m - 1), E * Ib * phi.sum()),

@@ -15,7 +15,6 @@ building axes.
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 

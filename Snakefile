@@ -6,6 +6,7 @@ import os
 from scripts.configuration import validate_config
 
 configfile: "config/config.yaml"
+report: "workflow/report/workflow.rst"
 
 # Validate once, fill defaults; the error names the offending key and the config file(s).
 validate_config(config, source=", ".join(str(f) for f in workflow.configfiles) or "config")
@@ -40,6 +41,7 @@ include: "workflow/rules/seismic.smk"
 include: "workflow/rules/tsunami.smk"
 include: "workflow/rules/sph.smk"
 include: "workflow/rules/products.smk"
+include: "workflow/rules/figures.smk"
 include: "workflow/rules/validation.smk"
 
 

@@ -44,7 +44,8 @@ rule render_city:
         buildings=os.path.join(CCD, "buildings_intact.shp"),
         elevation=os.path.join(CCD, "elevation.nc"),
     output:
-        os.path.join(FIGURES, "city_model.png"),
+        report(os.path.join(FIGURES, "city_model.png"), caption="../report/city_model.rst",
+               category="2.2 City model", subcategory="Fig. 3.1: city model"),
     log:
         os.path.join(LOGS, "render_city.log"),
     params:

@@ -37,7 +37,9 @@ rule build_particles:
         elevation=os.path.join(CCD, "elevation.nc"),
     output:
         particles=os.path.join(TSUNAMI, "{case}", "particles.nc"),
-        counts=os.path.join(TSUNAMI, "{case}", "particle_counts.csv"),
+        counts=report(os.path.join(TSUNAMI, "{case}", "particle_counts.csv"),
+                      caption="../report/particle_counts.rst", category="3. Tsunami",
+                      subcategory="Table 3.1: settings and particles", labels={"case": "{case}"}),
     log:
         os.path.join(LOGS, "build_particles_{case}.log"),
     benchmark:
@@ -56,8 +58,12 @@ rule render_tsunami_setup:
         buildings=os.path.join(CCD, "buildings_{case}.nc"),
         particles=os.path.join(TSUNAMI, "{case}", "particles.nc"),
     output:
-        domain=os.path.join(FIGURES, "tsunami_domain_{case}.png"),
-        particles=os.path.join(FIGURES, "particle_model_{case}.png"),
+        domain=report(os.path.join(FIGURES, "tsunami_domain_{case}.png"),
+                      caption="../report/tsunami_domain.rst", category="3. Tsunami",
+                      subcategory="Fig. 3.5: analysis domain", labels={"case": "{case}"}),
+        particles=report(os.path.join(FIGURES, "particle_model_{case}.png"),
+                         caption="../report/particle_model.rst", category="3. Tsunami",
+                         subcategory="Particle model", labels={"case": "{case}"}),
     log:
         os.path.join(LOGS, "render_tsunami_setup_{case}.log"),
     params:

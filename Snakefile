@@ -50,3 +50,6 @@ rule all:
     input:
         rules.city.input,
         rules.seismic.input,
+        rules.tsunami_setup.input,
+        rules.products.input,
+        rules.figures.input,

@@ -6,9 +6,8 @@ wildcard_constraints:
     case="intact|damaged",
 
 TSUNAMI = os.path.join(RESULTS, "tsunami")
-# The cases whose tsunami setup `rule tsunami_setup` builds; add "damaged" once the seismic stage
-# provides buildings_damaged.shp.
-TSUNAMI_CASES = ["intact"]
+# The cases: the city as built, and after the seismic stage's arrow (iv).
+TSUNAMI_CASES = ["intact", "damaged"]
 
 
 rule rasterise_buildings:

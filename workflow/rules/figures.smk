@@ -6,17 +6,15 @@
 FIGURE_CASES = ("intact", "damaged")
 FLOW_KEYS = ("n_snapshots", "snapshot_times", "speed_max", "closeup", "panel_size", "max_points")
 
-
-def sph_frames(case):
-    return os.path.join(TSUNAMI, case, "sph", "frames")
+SPH_FRAMES = os.path.join(TSUNAMI, "{case}", "sph", "frames")   # rule run_sph's frames folder
 
 
 rule plot_flow:
     """Figs. 3.6 (overview) and 3.7 (close-up): the flow coloured by speed, intact beside damaged,
     at the same frame times."""
     input:
-        frames_intact=sph_frames("intact"),
-        frames_damaged=sph_frames("damaged"),
+        frames_intact=SPH_FRAMES.format(case="intact"),
+        frames_damaged=SPH_FRAMES.format(case="damaged"),
         elevation=os.path.join(CCD, "elevation.nc"),
         buildings_intact=os.path.join(CCD, "buildings_intact.shp"),
         buildings_damaged=os.path.join(CCD, "buildings_damaged.shp"),
@@ -38,7 +36,7 @@ rule plot_flow:
 rule animate_flow:
     """An animated GIF of one case's flow (and a page showing it in the report)."""
     input:
-        frames=sph_frames("{case}"),
+        frames=SPH_FRAMES,
         elevation=os.path.join(CCD, "elevation.nc"),
         buildings=os.path.join(CCD, "buildings_{case}.shp"),
     output:

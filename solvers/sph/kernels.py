@@ -256,12 +256,10 @@ def compute_rates(x, y, z, vx, vy, vz, rho, pr2, mass, kind, halo,
                         r = math.sqrt(r2)
                         q = r * inv_h
                         tq = 2.0 - q
-                        if q < 1.0:
-                            dw = -3.0 * q + 2.25 * q * q
-                            w = 1.0 - 1.5 * q * q + 0.75 * q * q * q
-                        else:
-                            dw = -0.75 * tq * tq
-                            w = 0.25 * tq * tq * tq
+                        # both branches evaluated and selected (no unpredictable jump)
+                        near = q < 1.0
+                        dw = (-3.0 * q + 2.25 * q * q) if near else (-0.75 * tq * tq)
+                        w = (1.0 - 1.5 * q * q + 0.75 * q * q * q) if near else (0.25 * tq * tq * tq)
                         mj = mass[j]
                         rhoj = rho[j]
                         rsum = rhoi + rhoj
@@ -287,13 +285,12 @@ def compute_rates(x, y, z, vx, vy, vz, rho, pr2, mass, kind, halo,
                         # continuity (2.5)
                         sd += mf * vdx
                         # XSPH and density diffusion between fluid particles only
-                        if kind[j] == FLUID:
-                            cw = 2.0 * mj * w * (inv * a1 * rhoj)
-                            sxx -= cw * vxij
-                            sxy -= cw * vyij
-                            sxz -= cw * vzij
-                            if dd_mode != 0:
-                                sdd -= (rhoj - rhoi - dd_hyd * (zi - z[j])) * mf * (inv * a1 * rsum)
+                        isf = 1.0 if kind[j] == FLUID else 0.0
+                        cw = isf * 2.0 * mj * w * (inv * a1 * rhoj)
+                        sxx -= cw * vxij
+                        sxy -= cw * vyij
+                        sxz -= cw * vzij
+                        sdd -= isf * (rhoj - rhoi - dd_hyd * (zi - z[j])) * mf * (inv * a1 * rsum)
         ax[i] = sax + gx
         ay[i] = say + gy
         az[i] = saz + gz

@@ -92,15 +92,16 @@ class Simulation:
         self._fluid_before = np.zeros(0, np.int32)
 
     def use_threads(self, threads: int | None = None) -> int:
-        """Set the numba threads for this process: ``threads``, or automatically all of
-        ``NUMBA_NUM_THREADS`` from :data:`PARALLEL_MIN` particles up and one below (launching a
-        parallel region costs more than a small case's whole loop, worse on a shared machine).
+        """Set the numba threads for this process: at most ``threads`` (default
+        ``NUMBA_NUM_THREADS``), and one below :data:`PARALLEL_MIN` particles (launching a parallel
+        region costs more than a small case's whole loop, ten times more on a busy machine).
         Results do not depend on the thread count (every particle's sums run in a fixed order)."""
         import numba
 
-        if threads is None:
-            threads = numba.config.NUMBA_NUM_THREADS if self.state.n >= PARALLEL_MIN else 1
-        threads = max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS))
+        cap = numba.config.NUMBA_NUM_THREADS
+        threads = cap if threads is None else max(1, min(int(threads), cap))
+        if self.state.n < PARALLEL_MIN:
+            threads = 1
         numba.set_num_threads(threads)
         return threads
 

@@ -31,10 +31,11 @@ ground_motion:
 # south at 5 m/s into the streets; a wall behind it; 2 m particles so the default runs in minutes.
 tsunami:
   particle_spacing: 2.0
-  input_region: {box: {xmin: 382251.0, ymin: 6354600.0, xmax: 382570.0, ymax: 6354680.0}}   # to the domain edges
+  # north of the northernmost houses (y < 6354625), to the domain edges
+  input_region: {box: {xmin: 382251.0, ymin: 6354630.0, xmax: 382570.0, ymax: 6354680.0}}
   water: {level: 30.0}
   initial_velocity: [0.0, -5.0, 0.0]
-  side_walls: [north]
+  side_walls: [north, west, east]   # the flow leaves only through the open southern edge
 
 # Products back into CCD: time series at the five observation points of the Merewether data set
 # (data/merewether/ObservationPoints.csv, IDs 0-4; stages observed in the 2007 flood).

@@ -1,0 +1,109 @@
+"""The whole DAG on the tiny scenario: it runs end to end, its products make sense, the report builds,
+and a change reruns only what it touches (issue: rerun behaviour).
+
+One module-scoped run in a scratch folder (data copied there, so a footprint can be edited without
+touching the repository). In CI this is the longest test: cold numba compilation of both solvers plus
+two SPH runs of 1 s simulated time.
+"""
+
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ccd.grid import read_grid
+
+pytestmark = pytest.mark.slow
+
+
+def smk(root, workdir, *args, timeout=1200):
+    cmd = [sys.executable, "-m", "snakemake", "--snakefile", str(root / "Snakefile"),
+           "--directory", str(workdir), "--configfile", str(workdir / "tiny.yaml"), *args]
+    return subprocess.run(cmd, cwd=workdir, capture_output=True, text=True, timeout=timeout)
+
+
+def planned_jobs(stdout: str) -> list[tuple[str, str]]:
+    """(rule, case wildcard or '') of every job a dry run lists."""
+    jobs = []
+    for block in re.split(r"\n(?=(?:local)?rule \w+:)", stdout):
+        m = re.match(r"(?:local)?rule (\w+):", block.strip())
+        if not m:
+            continue
+        w = re.search(r"wildcards: .*?case=(\w+)", block)
+        jobs.append((m.group(1), w.group(1) if w else ""))
+    return jobs
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory):
+    root = Path(__file__).resolve().parent.parent
+    work = tmp_path_factory.mktemp("tiny")
+    shutil.copytree(root / "data", work / "data")
+    shutil.copy(root / "config" / "scenarios" / "tiny.yaml", work / "tiny.yaml")
+    res = smk(root, work, "--cores", "2")
+    assert res.returncode == 0, (res.stdout[-4000:], res.stderr[-4000:])
+    return root, work, work / "results" / "tiny"
+
+
+def test_products_have_contract_and_non_trivial_values(tiny_run):
+    _, _, out = tiny_run
+    for case in ("intact", "damaged"):
+        ds = read_grid(out / "ccd" / f"inundation_{case}.nc", ["max_depth", "max_speed", "arrival_time"])
+        assert ds.attrs["crs"].to_epsg() == 32756
+        assert ds["max_depth"].attrs["units"] == "m" and ds["max_speed"].attrs["units"] == "m s-1"
+        assert ds["arrival_time"].attrs["units"] == "s"
+        depth = ds["max_depth"].values
+        # the 12-13 m block north of the houses: deep water in the input region ...
+        assert np.nanmax(depth) > 5.0
+        # ... and none at the southern edge, 80 m away, after 1 s (the surge moves < 20 m/s)
+        south = ds["y"].values < ds["y"].values[0] + 20.0
+        assert np.nanmax(np.nan_to_num(depth[south, :])) == 0.0
+        # the flow reaches buildings: some building sees water around it
+        table = np.genfromtxt(out / "ccd" / f"inundation_buildings_{case}.csv", delimiter=",",
+                              names=True)
+        assert np.nanmax(table["max_depth_m"]) > 0.1
+    diff = read_grid(out / "ccd" / "inundation_difference.nc", ["max_depth_difference"])
+    assert np.isfinite(diff["max_depth_difference"].values).any()
+    counts = (out / "tsunami" / "intact" / "particle_counts.csv").read_text()
+    assert "fluid" in counts and "boundary" in counts
+
+
+def test_report_builds_with_every_figure(tiny_run):
+    root, work, out = tiny_run
+    res = smk(root, work, "--report", str(work / "report.html"), timeout=600)
+    assert res.returncode == 0, res.stderr[-3000:]
+    html = (work / "report.html").read_text(errors="replace")
+    for fig in sorted((out / "figures").glob("*.png")):
+        assert fig.name in html, fig.name
+
+
+def test_threshold_change_reruns_only_damage_and_the_damaged_case(tiny_run):
+    root, work, _ = tiny_run
+    (work / "thr.yaml").write_text("seismic: {damage: {drift_threshold: 0.01}}\n")
+    res = smk(root, work, "-n", "--configfile", str(work / "tiny.yaml"), str(work / "thr.yaml"))
+    assert res.returncode == 0, res.stderr[-3000:]
+    jobs = planned_jobs(res.stdout)
+    rules = {r for r, _ in jobs}
+    assert "apply_damage" in rules
+    for case_rule in ("rasterise_buildings", "build_particles", "run_sph", "map_inundation"):
+        assert (case_rule, "damaged") in jobs, (case_rule, jobs)
+    assert not rules & {"run_sra", "build_ocm_models", "build_buildings", "build_elevation"}, jobs
+    assert not [j for j in jobs if j[1] == "intact"], jobs
+
+
+def test_footprint_change_does_not_rerun_the_dem(tiny_run):
+    root, work, _ = tiny_run
+    house = work / "data" / "merewether" / "houses" / "house049.csv"
+    rows = house.read_text().splitlines()
+    x, y = rows[0].split(",")
+    rows[0] = f"{float(x) + 0.5},{y}"
+    house.write_text("\n".join(rows) + "\n")
+    res = smk(root, work, "-n")
+    assert res.returncode == 0, res.stderr[-3000:]
+    rules = {r for r, _ in planned_jobs(res.stdout)}
+    assert "build_buildings" in rules and "build_ocm_models" in rules
+    assert "build_elevation" not in rules

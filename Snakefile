@@ -1,6 +1,5 @@
 # Earthquake-then-tsunami simulation of a real city (Fujita et al.): every conversion arrow of the
 # Common City Data figure is one rule. See DESIGN notes in README.md and workflow/rules/*.smk.
-import glob
 import os
 
 from scripts.configuration import validate_config
@@ -19,23 +18,7 @@ BENCH = os.path.join("benchmarks", "out", config["scenario"])
 SHAPE_EXT = (".shp", ".shx", ".dbf", ".prj", ".cpg", ".provenance.json")
 
 
-def source_files(sources):
-    """Expand the `path` of each source (file, folder or glob) into a sorted list of files."""
-    files = []
-    for src in sources:
-        p = src["path"]
-        if os.path.isdir(p):
-            found = sorted(f for f in glob.glob(os.path.join(p, "*")) if os.path.isfile(f))
-        elif any(ch in p for ch in "*?["):
-            found = sorted(glob.glob(p))
-        else:
-            found = [p]
-        if not found:
-            raise ValueError(f"{p}: no input files found (config source path) -- fix the path")
-        files += found
-    return files
-
-
+include: "workflow/rules/common.smk"
 include: "workflow/rules/city.smk"
 include: "workflow/rules/seismic.smk"
 include: "workflow/rules/tsunami.smk"

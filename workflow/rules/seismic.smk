@@ -6,36 +6,6 @@
 SEISMIC = os.path.join(RESULTS, "seismic")
 
 
-def motion_files(gm):
-    """The record files of the `ground_motion` section: [east] or [east, north]."""
-    files = [gm["east"]["path"]]
-    if gm.get("north"):
-        files.append(gm["north"]["path"])
-    return files
-
-
-def sra_options(gm, solver):
-    """Command-line options of `python -m solvers.ocm run` from the config."""
-    comps = [gm["east"]] + ([gm["north"]] if gm.get("north") else [])
-    fmts = {c.get("format", "auto") for c in comps}
-    units = {c.get("units", "auto") for c in comps}
-    if len(fmts) > 1 or len(units) > 1:
-        raise ValueError("ground_motion: east and north must share `format` and `units` "
-                         "(config) -- fix: set them alike or leave them auto")
-    opts = [f"--format {fmts.pop()}", f"--units {units.pop()}"]
-    for key, flag in (("scale_to_pga", "--scale-pga"), ("baseline_order", "--baseline-order"),
-                      ("duration", "--duration")):
-        if gm.get(key) is not None:
-            opts.append(f"{flag} {gm[key]}")
-    opts += [f"--damping-ratio {solver['damping_ratio']}", f"--damping {solver['damping']}",
-             f"--substeps {solver['substeps']}", f"--max-level {solver['max_level']}",
-             f"--tol {solver['tol']}", f"--max-iter {solver['max_iter']}",
-             f"--output-dt {solver['output_dt']}", f"--progress-s {solver['progress_s']}"]
-    if not solver["p_delta"]:
-        opts.append("--no-p-delta")
-    return " ".join(opts)
-
-
 rule build_ocm_models:
     """Arrow (iii): every CCD building -> an RC frame skeleton designed to the Japanese code
     (C0 = 0.2, Ai, drift <= 1/200) with OCM spring properties (solvers/ocm/design.py)."""

@@ -1,18 +1,6 @@
 # The SPH tsunami run of each case: particles.nc -> frames, VTK, diagnostics (solvers/sph).
 
 
-def sph_options(cfg):
-    """The solver's command-line options from the `sph` config section."""
-    opts = [f"--end-time {cfg['end_time']}", f"--cfl {cfg['cfl']}",
-            f"--frame-interval {cfg['frame_interval']}", f"--xsph-eps {cfg['xsph_eps']}",
-            f"--nu {cfg['nu']}", f"--alpha {cfg['alpha']}",
-            f"--density-diffusion {cfg['density_diffusion']}", f"--delta {cfg['delta']}",
-            f"--checkpoint-minutes {cfg['checkpoint_minutes']}"]
-    if cfg["dt"] is not None:
-        opts.append(f"--dt {cfg['dt']}")
-    return " ".join(opts)
-
-
 rule run_sph:
     """SPH of one case under MPI: `{resources.mpi} -n {resources.tasks} python -m mpi4py -m solvers.sph`."""
     input:
@@ -28,7 +16,7 @@ rule run_sph:
         os.path.join(BENCH, "run_sph_{case}.tsv")
     params:
         options=sph_options(config["sph"]),
-        out=lambda wc: os.path.join(TSUNAMI, wc.case, "sph"),
+        out=lambda wc, output: os.path.dirname(output.diagnostics),
     threads: config["sph"]["threads"]
     resources:
         mpi=config["mpi"]["launcher"],

@@ -18,11 +18,11 @@ rule validate_hydrostatic:
     benchmark:
         os.path.join("benchmarks", "out", "validation", "validate_hydrostatic.tsv")
     params:
-        out=os.path.join(VALIDATION, "hydrostatic"),
+        out=lambda wc, output: os.path.dirname(output.metrics),
         cfg=VAL["hydrostatic"],
     threads: VAL["threads"]
     shell:
-        "NUMBA_NUM_THREADS={threads} nice -n 10 python scripts/validate_hydrostatic.py "
+        "NUMBA_NUM_THREADS={threads} nice -n 10 python -m scripts.validate_hydrostatic "
         "--out {params.out} --depth {params.cfg[depth]} --width {params.cfg[width]} "
         "--resolution {params.cfg[resolution]} --end-time {params.cfg[end_time]} "
         "--threads {threads} > {log} 2>&1"
@@ -38,11 +38,11 @@ rule validate_dambreak:
     benchmark:
         os.path.join("benchmarks", "out", "validation", "validate_dambreak.tsv")
     params:
-        out=os.path.join(VALIDATION, "dambreak"),
+        out=lambda wc, output: os.path.dirname(output.metrics),
         cfg=VAL["dambreak"],
     threads: VAL["threads"]
     shell:
-        "NUMBA_NUM_THREADS={threads} nice -n 10 python scripts/validate_dambreak.py "
+        "NUMBA_NUM_THREADS={threads} nice -n 10 python -m scripts.validate_dambreak "
         "--out {params.out} --column-width {params.cfg[column_width]} "
         "--resolution {params.cfg[resolution]} --threads {threads} > {log} 2>&1"
 
@@ -58,11 +58,11 @@ rule validate_spheric2:
     benchmark:
         os.path.join("benchmarks", "out", "validation", "validate_spheric2.tsv")
     params:
-        out=os.path.join(VALIDATION, "spheric2"),
+        out=lambda wc, output: os.path.dirname(output.metrics),
         cfg=VAL["spheric2"],
     threads: VAL["threads"]
     shell:
-        "NUMBA_NUM_THREADS={threads} nice -n 10 python scripts/validate_spheric2.py "
+        "NUMBA_NUM_THREADS={threads} nice -n 10 python -m scripts.validate_spheric2 "
         "--out {params.out} --dx {params.cfg[dx]} --hdx {params.cfg[hdx]} "
         "--end-time {params.cfg[end_time]} --variant default --variant study "
         "--threads {threads} > {log} 2>&1"

@@ -1,0 +1,62 @@
+# Helper functions of the rules (kept apart from the rules, as `snakemake --lint` asks).
+import glob
+import os
+
+
+def source_files(sources):
+    """Expand the `path` of each source (file, folder or glob) into a sorted list of files."""
+    files = []
+    for src in sources:
+        p = src["path"]
+        if os.path.isdir(p):
+            found = sorted(f for f in glob.glob(os.path.join(p, "*")) if os.path.isfile(f))
+        elif any(ch in p for ch in "*?["):
+            found = sorted(glob.glob(p))
+        else:
+            found = [p]
+        if not found:
+            raise ValueError(f"{p}: no input files found (config source path) -- fix the path")
+        files += found
+    return files
+
+
+def sph_options(cfg):
+    """The solver's command-line options from the `sph` config section."""
+    opts = [f"--end-time {cfg['end_time']}", f"--cfl {cfg['cfl']}",
+            f"--frame-interval {cfg['frame_interval']}", f"--xsph-eps {cfg['xsph_eps']}",
+            f"--nu {cfg['nu']}", f"--alpha {cfg['alpha']}",
+            f"--density-diffusion {cfg['density_diffusion']}", f"--delta {cfg['delta']}",
+            f"--checkpoint-minutes {cfg['checkpoint_minutes']}"]
+    if cfg["dt"] is not None:
+        opts.append(f"--dt {cfg['dt']}")
+    return " ".join(opts)
+
+
+def motion_files(gm):
+    """The record files of the `ground_motion` section: [east] or [east, north]."""
+    files = [gm["east"]["path"]]
+    if gm.get("north"):
+        files.append(gm["north"]["path"])
+    return files
+
+
+def sra_options(gm, solver):
+    """Command-line options of `python -m solvers.ocm run` from the config."""
+    comps = [gm["east"]] + ([gm["north"]] if gm.get("north") else [])
+    fmts = {c.get("format", "auto") for c in comps}
+    units = {c.get("units", "auto") for c in comps}
+    if len(fmts) > 1 or len(units) > 1:
+        raise ValueError("ground_motion: east and north must share `format` and `units` "
+                         "(config) -- fix: set them alike or leave them auto")
+    opts = [f"--format {fmts.pop()}", f"--units {units.pop()}"]
+    for key, flag in (("scale_to_pga", "--scale-pga"), ("baseline_order", "--baseline-order"),
+                      ("duration", "--duration")):
+        if gm.get(key) is not None:
+            opts.append(f"{flag} {gm[key]}")
+    opts += [f"--damping-ratio {solver['damping_ratio']}", f"--damping {solver['damping']}",
+             f"--substeps {solver['substeps']}", f"--max-level {solver['max_level']}",
+             f"--tol {solver['tol']}", f"--max-iter {solver['max_iter']}",
+             f"--output-dt {solver['output_dt']}", f"--progress-s {solver['progress_s']}"]
+    if not solver["p_delta"]:
+        opts.append("--no-p-delta")
+    return " ".join(opts)

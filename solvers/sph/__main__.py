@@ -72,16 +72,26 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--progress-seconds", type=float, default=5.0,
                    help="wall seconds between progress lines")
     r.add_argument("--quiet", action="store_true", help="log to the file only")
+    r.add_argument("--rebalance-threshold", type=float, default=1.1,
+                   help="MPI: rebuild the k-d decomposition when the fluid count max/mean over "
+                        "ranks exceeds this (default 1.1)")
     return ap
 
 
-def setup_logging(out: Path, quiet: bool, append: bool) -> None:
+def setup_logging(out: Path, quiet: bool, append: bool, rank: int = 0) -> None:
     lg = logging.getLogger("solvers.sph")
     lg.setLevel(logging.INFO)
     for h in list(lg.handlers):
         lg.removeHandler(h)
     fmt = logging.Formatter("%(asctime)s %(levelname)s %(message)s")
     out.mkdir(parents=True, exist_ok=True)
+    if rank > 0:  # MPI: rank 0 writes run.log; the others print their warnings and errors
+        sh = logging.StreamHandler(sys.stderr)
+        sh.setFormatter(logging.Formatter(f"%(asctime)s rank {rank} %(levelname)s %(message)s"))
+        sh.setLevel(logging.WARNING)
+        lg.addHandler(sh)
+        lg.propagate = False
+        return
     fh = logging.FileHandler(out / "run.log", mode="a" if append else "w")
     fh.setFormatter(fmt)
     lg.addHandler(fh)
@@ -112,9 +122,9 @@ def cmd_run(a) -> int:
     from .state import ParticleState
 
     out = Path(a.out)
-    setup_logging(out, a.quiet, append=a.restart is not None)
+    domain = default_domain(rebalance_threshold=a.rebalance_threshold)
+    setup_logging(out, a.quiet, append=a.restart is not None, rank=domain.rank)
     log = logging.getLogger("solvers.sph")
-    domain = default_domain()
     given = {fld: getattr(a, flag[2:].replace("-", "_")) for flag, (fld, _, _) in PHYSICS.items()}
     given = {k: v for k, v in given.items() if v is not None}
     if a.dt is not None:

@@ -12,7 +12,9 @@ interface:
                                     slots) halo copies with ``halo == 1`` of the particles within
                                     2h (+ skin) of this subdomain
 ``allreduce(values, op)``           global sum / max / min of a small float array
-``gather_counts``                   (not needed serially)
+``gather(arrays)``                  arrays of every rank concatenated on the root (frames,
+                                    checkpoints); ``attach(sim)`` (optional) takes the rank's share
+                                    of the replicated initial state
 
 The solver sorts and searches neighbours over whatever particles a rank holds (own + halo), computes
 rates only for own particles and integrates only those, so nothing else changes with MPI.
@@ -44,13 +46,15 @@ class SerialDomain:
             raise ValueError(f"allreduce op {op!r}")
         return np.asarray(values, dtype=np.float64)
 
+    def gather(self, arrays: dict) -> dict:
+        """Arrays of every rank concatenated on the root (here: the arrays themselves)."""
+        return arrays
 
-def default_domain():
-    """SerialDomain, after making sure the job really is a single process.
 
-    Run as ``mpiexec -n N python -m mpi4py -m solvers.sph ...`` with N > 1 before issue 7 lands, the
-    solver refuses instead of running N identical copies.
-    """
+def default_domain(rebalance_threshold: float = 1.1):
+    """SerialDomain for one process; :class:`~solvers.sph.mpi_domain.KDTreeDomain` when the job is
+    an MPI job of more than one rank (``mpiexec -n N python -m mpi4py -m solvers.sph ...``).
+    ``rebalance_threshold``: fluid imbalance max/mean above which the k-d tree is rebuilt."""
     import sys
 
     if "mpi4py" in sys.modules or "mpi4py.MPI" in sys.modules:
@@ -61,6 +65,7 @@ def default_domain():
         except Exception:  # pragma: no cover - mpi4py present but unusable
             size = 1
         if size > 1:
-            raise ValueError(f"this build of solvers.sph runs on one MPI rank, the job has {size} "
-                             "ranks -- fix: run with -n 1 (the domain decomposition is issue 7)")
+            from .mpi_domain import KDTreeDomain  # noqa: PLC0415
+
+            return KDTreeDomain(MPI.COMM_WORLD, rebalance_threshold=rebalance_threshold)
     return SerialDomain()

@@ -148,19 +148,27 @@ class FrameWriter:
             return
         s = sim.state
         b = (s.kind == 1) & (s.halo == 0)
-        pts = np.column_stack([s.x[b], s.y[b], s.z[b]])
+        g = _gather(sim, {k: getattr(s, k)[b] for k in ("x", "y", "z", "pid", "rho")})
+        if g is None:  # not the root of an MPI job
+            return
+        pts = np.column_stack([g["x"], g["y"], g["z"]])
         atomic_write_bytes(self.out / "vtk" / "boundary.vtu",
-                           vtu_bytes(pts, {"pid": s.pid[b], "rho": s.rho[b]}))
+                           vtu_bytes(pts, {"pid": g["pid"], "rho": g["rho"]}))
 
     def write(self, sim, index: int, history: str = "") -> Path:
         import xarray as xr
 
         s = sim.state
         f = (s.kind == 0) & (s.halo == 0)
-        order = np.argsort(s.pid[f], kind="stable")
-        data = {k: getattr(s, k)[f][order] for k in ("x", "y", "z", "vx", "vy", "vz", "rho")}
-        data["p"] = sim.pressure()[f][order]
-        pid = s.pid[f][order]
+        data = {k: getattr(s, k)[f] for k in ("x", "y", "z", "vx", "vy", "vz", "rho")}
+        data["p"] = sim.pressure()[f]
+        data["pid"] = s.pid[f]
+        data = _gather(sim, data)  # MPI: the root writes the whole frame (see mpi_domain)
+        if data is None:
+            return None
+        order = np.argsort(data["pid"], kind="stable")
+        pid = data.pop("pid")[order]
+        data = {k: v[order] for k, v in data.items()}
         ds = xr.Dataset(
             {k: ("particle", v, {"units": FRAME_FIELDS[k][0], "long_name": FRAME_FIELDS[k][1]})
              for k, v in data.items()},
@@ -188,6 +196,12 @@ class FrameWriter:
             self.pvd_entries.append((sim.t, f"vtk/{name}"))
             atomic_write_bytes(self.out / "fluid.pvd", pvd_bytes(self.pvd_entries))
         return path
+
+
+def _gather(sim, arrays: dict):
+    """``arrays`` of every rank concatenated on the root (None on other ranks); serial: as given."""
+    gather = getattr(sim.domain, "gather", None)
+    return arrays if gather is None else gather(arrays)
 
 
 def open_frames(out_dir):
@@ -261,6 +275,13 @@ def save_checkpoint(path, sim, extra: dict) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     d = sim.checkpoint_dict()
+    if getattr(sim.domain, "size", 1) > 1:
+        # one file from the own particles of every rank: restarts on any rank count
+        own = d["state_halo"] == 0
+        g = _gather(sim, {k: v[own] for k, v in d.items() if k.startswith("state_")})
+        if g is None:
+            return path
+        d.update(g)
     meta = {"attrs": _jsonable(sim.attrs), "params": sim.params.to_dict(), "source": sim.source,
             **extra}
     d["meta_json"] = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)

@@ -61,13 +61,16 @@ def run(sim, out_dir, opts: RunOptions, probes=None, restart: dict | None = None
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     t_restart = sim.t if restart else None
+    # MPI: every rank computes (the reductions are collective), the root alone writes files
+    root = getattr(sim.domain, "is_root", True)
+    table = CsvTable if root else _NullTable
     frames = FrameWriter(out, vtk=opts.vtk, attrs={"source": sim.source})
-    diag = CsvTable(out / "diagnostics.csv", DIAG_COLUMNS, restart_time=t_restart,
-                    header_note="units: " + ", ".join(f"{k} [{u}]" for k, u in DIAG_UNITS.items()))
+    diag = table(out / "diagnostics.csv", DIAG_COLUMNS, restart_time=t_restart,
+                 header_note="units: " + ", ".join(f"{k} [{u}]" for k, u in DIAG_UNITS.items()))
     ptab = None
     if probes is not None:
-        ptab = CsvTable(out / "probes.csv", ["time"] + probes.names, restart_time=t_restart,
-                        header_note="probe values: pressure [Pa], height [m]")
+        ptab = table(out / "probes.csv", ["time"] + probes.names, restart_time=t_restart,
+                     header_note="probe values: pressure [Pa], height [m]")
     info = {"version": __version__, "source": sim.source, "out": str(out), "history": history,
             "params": sim.params.to_dict(), "c0": sim.c0, "dim": sim.dim, "dx": sim.dx, "h": sim.h,
             "run_options": {k: getattr(opts, k) for k in opts.__dataclass_fields__},
@@ -76,7 +79,8 @@ def run(sim, out_dir, opts: RunOptions, probes=None, restart: dict | None = None
         frame_index = int(restart["frame_index"])
         next_frame = float(restart["next_frame_time"])
         next_probe = float(restart["next_probe_time"])
-        frames.restart_at(frame_index)
+        if root:
+            frames.restart_at(frame_index)
     else:
         frame_index = 0
         next_frame = opts.frame_interval if opts.frame_interval else math.inf
@@ -110,7 +114,7 @@ def run(sim, out_dir, opts: RunOptions, probes=None, restart: dict | None = None
             ckpts.append(p)
             while len(ckpts) > opts.keep_checkpoints:
                 old = ckpts.pop(0)
-                if old.exists():
+                if root and old.exists():
                     old.unlink()
         return p
 
@@ -134,6 +138,7 @@ def run(sim, out_dir, opts: RunOptions, probes=None, restart: dict | None = None
     last_prog_wall, last_prog_step, last_prog_t = wall0, sim.step_count, sim.t
     steps_here = 0
     status = "completed"
+    collective = True
     end = opts.end_time
     log.info("run from t=%.6g s (step %d) to t=%.6g s: %d particles, %d threads, %s dt, out=%s",
              sim.t, sim.step_count, end, n_particles, threads,
@@ -183,10 +188,15 @@ def run(sim, out_dir, opts: RunOptions, probes=None, restart: dict | None = None
         final_ckpt = checkpoint(final=True, index=index_before)
     except Exception as exc:
         status = f"failed: {exc}"
+        # a failure of one rank alone (not a collective SPHError) must not enter a collective
+        collective = isinstance(exc, SPHError) or getattr(sim.domain, "size", 1) == 1
         raise
     finally:
         wall = time.monotonic() - wall0
-        d = sim.diagnostics()
+        if status == "completed" or collective:
+            d = sim.diagnostics()
+        else:
+            d = {"fluid_mass": math.nan, "removed": sim.removed, "removed_mass": sim.removed_mass}
         info.update(status=status, t_end=sim.t, steps=sim.step_count, steps_this_run=steps_here,
                     wall_s=wall, particles=n_particles, frames=frame_index,
                     particle_steps_per_s=(n_particles * steps_here / wall) if wall > 0 else None,
@@ -196,7 +206,10 @@ def run(sim, out_dir, opts: RunOptions, probes=None, restart: dict | None = None
                                       if m_initial else None))
         if status == "completed":
             info["final_checkpoint"] = str(final_ckpt)
-        atomic_write_bytes(out / "run_info.json", json.dumps(info, indent=1, default=str).encode())
+        if hasattr(sim.domain, "summary"):
+            info["domain"] = sim.domain.summary()
+        if root:
+            atomic_write_bytes(out / "run_info.json", json.dumps(info, indent=1, default=str).encode())
         diag.close()
         if ptab is not None:
             ptab.close()
@@ -204,6 +217,19 @@ def run(sim, out_dir, opts: RunOptions, probes=None, restart: dict | None = None
              "%d particles removed", sim.t, steps_here, wall, info["particle_steps_per_s"] or 0,
              frame_index, d["removed"])
     return info
+
+
+class _NullTable:
+    """Stands in for a CSV table on the ranks that do not write files."""
+
+    def __init__(self, *args, **kwargs):
+        pass
+
+    def write(self, row: dict) -> None:
+        return None
+
+    def close(self) -> None:
+        return None
 
 
 def _progress(sim, end, dwall, dsteps, dt_sim):

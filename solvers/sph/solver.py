@@ -90,6 +90,9 @@ class Simulation:
         self.grid = None
         self._cell_start = np.zeros(0, np.int32)
         self._fluid_before = np.zeros(0, np.int32)
+        attach = getattr(self.domain, "attach", None)
+        if attach is not None:  # the domain takes its share of the (replicated) particles
+            attach(self)
 
     def use_threads(self, threads: int | None = None) -> int:
         """Set the numba threads for this process: at most ``threads`` (default
@@ -263,7 +266,12 @@ class Simulation:
         lo, hi = self.params.rho_band
         i = K.first_bad(s.x, s.y, s.z, s.vx, s.vy, s.vz, s.rho, s.kind, s.halo,
                         self.max_speed ** 2, lo * self.rho0, hi * self.rho0)
+        # collective: every rank stops together (the failing one below with the particle's message)
+        anybad = self.domain.allreduce([1.0 if i >= 0 else 0.0], "max")[0] > 0
         if i < 0:
+            if anybad:
+                raise SPHError(f"step {self.step_count}, t={self.t:.6g} s: another rank stopped the "
+                               "run (its message names the particle)")
             return
         kind = "fluid" if s.kind[i] == K.FLUID else "boundary"
         vals = np.array([s.x[i], s.y[i], s.z[i], s.vx[i], s.vy[i], s.vz[i], s.rho[i]])

@@ -1,0 +1,283 @@
+"""Distributed-memory domain for the SPH solver: a 2D (x-y) k-d tree over MPI ranks (issue 7).
+
+:class:`KDTreeDomain` implements the hooks of :mod:`solvers.sph.domain` with mpi4py:
+
+``attach(sim)``       every rank has read the whole particle file (or checkpoint); the tree is built
+                      from the fluid particles (identically on every rank, no communication) and each
+                      rank keeps the particles in its rectangle. A checkpoint from any rank count
+                      therefore restarts on any other.
+``migrate``           drops halo copies, sends own particles that left the rectangle to their new
+                      owner (``Alltoallv``), then checks the fluid imbalance max/mean over ranks and
+                      rebuilds the tree (:func:`solvers.sph.kdtree.build` with reductions, no
+                      gathering of positions) when it exceeds ``rebalance_threshold`` (default 1.1),
+                      migrating again; rebuilds are counted and logged.
+``exchange_halos``    ``refresh=False``: own particles (fluid and boundary) within
+                      ``R = 2h + skin`` (x-y distance) of a neighbour's rectangle are sent with x, y,
+                      z, vx, vy, vz, rho, mass, kind and pid and appended with ``halo = 1``.
+                      Own particles lie in the rectangle at t^n and move less than skin/2 in the
+                      half step (the solver checks it), so every pair closer than 2h at the
+                      predicted positions is present. ``refresh=True`` sends x..rho again and
+                      writes them into the same halo particles, found through the solver's sort
+                      permutation (checked by particle id, with a search by id as the fallback).
+``allreduce``         ``MPI.Allreduce`` of a small float64 array (sum / max / min).
+``gather``            root gathers arrays (``Gatherv``) for frames and checkpoints.
+
+Output choice: rank 0 gathers each frame and checkpoint and writes one file, the same files as a
+serial run (downstream scripts read ``frames/frame_NNNNNN.nc`` directly, and one checkpoint keyed by
+particle id restarts on any rank count). Memory: a frame is 8 float64 fields + the id per fluid
+particle, 72 B, so 5.9 million particles need 0.42 GB on rank 0 for the moment of writing (a
+checkpoint 0.5 GB), the order of what reading the particle file costs every rank anyway; per-rank
+parts would be the next step beyond some 50 million particles.
+
+Failure: a sanity-check failure is made collective by the solver (every rank raises, the one that
+found it with its particle's message); any other exception on one rank ends the process with a
+non-zero exit, which ``python -m mpi4py`` turns into ``MPI_Abort`` of the whole job -- no rank waits
+in a collective for a rank that is gone.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+
+import numpy as np
+
+from . import kdtree
+from .state import PRIMARY
+
+log = logging.getLogger("solvers.sph")
+
+HALO_FIELDS = ("x", "y", "z", "vx", "vy", "vz", "rho", "mass", "kind", "pid")
+REFRESH_FIELDS = ("x", "y", "z", "vx", "vy", "vz", "rho")
+MOVE_FIELDS = tuple(k for k in PRIMARY if k != "halo")
+_OPS = ("sum", "max", "min")
+
+
+def _pack(state, idx: np.ndarray, fields) -> np.ndarray:
+    """Rows of float64: integer fields are carried bit for bit (pid as its int64 bit pattern)."""
+    buf = np.empty((idx.size, len(fields)), np.float64)
+    for j, k in enumerate(fields):
+        a = getattr(state, k)[idx]
+        if k == "pid":
+            buf[:, j] = a.astype(np.int64).view(np.float64)
+        else:
+            buf[:, j] = a
+    return buf
+
+
+def _unpack(buf: np.ndarray, fields) -> dict:
+    out = {}
+    for j, k in enumerate(fields):
+        col = np.ascontiguousarray(buf[:, j])
+        if k == "pid":
+            out[k] = col.view(np.int64).copy()
+        else:
+            out[k] = col.astype(PRIMARY[k])
+    return out
+
+
+class KDTreeDomain:
+    """k-d tree decomposition over ``comm`` (default ``MPI.COMM_WORLD``)."""
+
+    def __init__(self, comm=None, rebalance_threshold: float = 1.1):
+        from mpi4py import MPI
+
+        self.MPI = MPI
+        self.comm = comm if comm is not None else MPI.COMM_WORLD
+        self.rank = self.comm.Get_rank()
+        self.size = self.comm.Get_size()
+        if not rebalance_threshold > 1.0:
+            raise ValueError(f"--rebalance-threshold {rebalance_threshold}: must be above 1 "
+                             "(max/mean fluid count)")
+        self.rebalance_threshold = float(rebalance_threshold)
+        self.tree: kdtree.KDTree | None = None
+        self.sim = None
+        self.radius = None
+        self.rebuilds = 0
+        self.comm_seconds = 0.0       # wall time inside MPI calls of the hooks
+        self.halo_sent = 0            # halo particles sent at the last exchange
+        self.imbalance = 1.0
+        self._send_idx = np.zeros(0, np.int64)
+        self._send_pid = np.zeros(0, np.int64)
+        self._send_counts = np.zeros(self.size, np.int64)
+        self._recv_counts = np.zeros(self.size, np.int64)
+        self._halo_start = 0
+
+    @property
+    def is_root(self) -> bool:
+        return self.rank == 0
+
+    # ------------------------------------------------------------------ collectives
+    def allreduce(self, values, op: str = "sum") -> np.ndarray:
+        if op not in _OPS:
+            raise ValueError(f"allreduce op {op!r}")
+        a = np.ascontiguousarray(values, dtype=np.float64).ravel()
+        out = np.empty_like(a)
+        t0 = time.perf_counter()
+        self.comm.Allreduce(a, out, op={"sum": self.MPI.SUM, "max": self.MPI.MAX,
+                                        "min": self.MPI.MIN}[op])
+        self.comm_seconds += time.perf_counter() - t0
+        return out.reshape(np.shape(values))
+
+    def _alltoallv(self, rows: np.ndarray, counts: np.ndarray, ncol: int) -> tuple:
+        """Exchange rows (grouped by destination rank, ``counts`` per rank); returns rows received
+        (grouped by source rank) and the received counts."""
+        t0 = time.perf_counter()
+        counts = np.ascontiguousarray(counts, np.int64)
+        rcounts = np.empty(self.size, np.int64)
+        self.comm.Alltoall(counts, rcounts)
+        sc = (counts * ncol).astype(np.int64)
+        rc = (rcounts * ncol).astype(np.int64)
+        sd = np.concatenate([[0], np.cumsum(sc)[:-1]]).astype(np.int64)
+        rd = np.concatenate([[0], np.cumsum(rc)[:-1]]).astype(np.int64)
+        recv = np.empty((int(rcounts.sum()), ncol), np.float64)
+        send = np.ascontiguousarray(rows, np.float64)
+        self.comm.Alltoallv([send, (sc, sd), self.MPI.DOUBLE], [recv, (rc, rd), self.MPI.DOUBLE])
+        self.comm_seconds += time.perf_counter() - t0
+        return recv, rcounts
+
+    def gather(self, arrays: dict) -> dict | None:
+        """Concatenation over ranks (rank order) of each 1-D array, on the root; None elsewhere."""
+        t0 = time.perf_counter()
+        n = next(iter(arrays.values())).shape[0] if arrays else 0
+        counts = np.array(self.comm.allgather(int(n)), np.int64)
+        out = {} if self.is_root else None
+        for k, a in arrays.items():
+            a = np.ascontiguousarray(a)
+            if self.is_root:
+                buf = np.empty(int(counts.sum()), a.dtype)
+                self.comm.Gatherv(a, [buf, counts], root=0)
+                out[k] = buf
+            else:
+                self.comm.Gatherv(a, None, root=0)
+        self.comm_seconds += time.perf_counter() - t0
+        return out
+
+    # ------------------------------------------------------------------ set-up
+    def attach(self, sim) -> None:
+        """Partition the replicated initial state: build the tree, keep own particles."""
+        self.sim = sim
+        self.radius = sim.cell_size * sim.params.reach  # 2h + skin
+        s = sim.state
+        n = self.allreduce([s.n, -s.n], "max")
+        if int(n[0]) != -int(n[1]):
+            raise ValueError(f"rank {self.rank}: the ranks hold different particle sets ({s.n} here)"
+                             " at start -- every rank must read the same particle file/checkpoint")
+        if np.any(s.halo != 0):
+            raise ValueError(f"{sim.source}: the initial state holds halo particles")
+        f = s.kind == 0
+        self.tree = kdtree.build(s.x[f], s.y[f], self.size)
+        s.keep(self.tree.owner(s.x, s.y) == self.rank)
+        self._log_balance("initial decomposition")
+
+    def _fluid_counts(self) -> np.ndarray:
+        s = self.sim.state
+        nf = int(np.count_nonzero((s.kind == 0) & (s.halo == 0)))
+        t0 = time.perf_counter()
+        c = np.array(self.comm.allgather(nf), np.int64)
+        self.comm_seconds += time.perf_counter() - t0
+        return c
+
+    def _log_balance(self, what: str) -> None:
+        c = self._fluid_counts()
+        self.imbalance = float(c.max() / c.mean()) if c.mean() > 0 else 1.0
+        if self.is_root:
+            log.info("%s on %d ranks: fluid particles per rank %d..%d, imbalance max/mean %.4f",
+                     what, self.size, int(c.min()), int(c.max()), self.imbalance)
+
+    # ------------------------------------------------------------------ hooks
+    def migrate(self, state) -> None:
+        if np.any(state.halo != 0):
+            state.keep(state.halo == 0)
+        self._move(state)
+        c = self._fluid_counts()
+        self.imbalance = float(c.max() / c.mean()) if c.mean() > 0 else 1.0
+        if self.imbalance > self.rebalance_threshold:
+            before = self.imbalance
+            f = state.kind == 0
+            self.tree = kdtree.build(state.x[f], state.y[f], self.size,
+                                     reduce_sum=lambda v: self.allreduce(v, "sum"),
+                                     reduce_max=lambda v: self.allreduce(v, "max"))
+            self._move(state)
+            self.rebuilds += 1
+            c = self._fluid_counts()
+            self.imbalance = float(c.max() / c.mean()) if c.mean() > 0 else 1.0
+            if self.is_root:
+                log.info("step %d: fluid imbalance %.4f > %.4g: k-d tree rebuilt (rebuild %d), "
+                         "imbalance now %.4f", self.sim.step_count if self.sim else -1, before,
+                         self.rebalance_threshold, self.rebuilds, self.imbalance)
+
+    def _move(self, state) -> None:
+        """Send own particles outside this rank's rectangle to their owners."""
+        owner = self.tree.owner(state.x, state.y)
+        go = owner != self.rank
+        idx = np.flatnonzero(go)
+        idx = idx[np.argsort(owner[idx], kind="stable")]
+        counts = np.bincount(owner[idx], minlength=self.size).astype(np.int64)
+        rows = _pack(state, idx, MOVE_FIELDS)
+        recv, _ = self._alltoallv(rows, counts, len(MOVE_FIELDS))
+        if idx.size:
+            state.keep(~go)
+        if recv.shape[0]:
+            new = _unpack(recv, MOVE_FIELDS)
+            new["halo"] = np.zeros(recv.shape[0], np.int8)
+            for k in PRIMARY:
+                setattr(state, k, np.ascontiguousarray(np.concatenate([getattr(state, k), new[k]])))
+
+    def exchange_halos(self, state, refresh: bool) -> None:
+        if not refresh:
+            self._send_halos(state)
+        else:
+            self._refresh_halos(state)
+
+    def _send_halos(self, state) -> None:
+        own = np.flatnonzero(state.halo == 0)
+        r2 = self.radius * self.radius
+        idx_list, counts = [], np.zeros(self.size, np.int64)
+        x, y = state.x[own], state.y[own]
+        for r in self.tree.neighbours(self.rank, self.radius):
+            sel = own[self.tree.distance2(x, y, r) <= r2]
+            idx_list.append(sel)
+            counts[r] = sel.size
+        idx = np.concatenate(idx_list) if idx_list else np.zeros(0, np.int64)
+        rows = _pack(state, idx, HALO_FIELDS)
+        recv, rcounts = self._alltoallv(rows, counts, len(HALO_FIELDS))
+        self._send_idx, self._send_pid = idx, state.pid[idx].copy()
+        self._send_counts, self._recv_counts = counts, rcounts
+        self.halo_sent = int(idx.size)
+        self._halo_start = state.n
+        nh = recv.shape[0]
+        new = _unpack(recv, HALO_FIELDS)
+        new["halo"] = np.ones(nh, np.int8)
+        for k in PRIMARY:
+            setattr(state, k, np.ascontiguousarray(np.concatenate([getattr(state, k), new[k]])))
+        self._halo_slots = np.arange(self._halo_start, state.n)
+        self._halo_pid = new["pid"]
+
+    def _current(self, state, old_idx: np.ndarray, pids: np.ndarray) -> np.ndarray:
+        """Where the particles held at ``old_idx`` before the solver's sort are now."""
+        perm = getattr(getattr(self.sim, "ws", None), "arrays", {}).get("perm")
+        if perm is not None and perm.shape[0] == state.n:
+            inv = np.empty(state.n, np.int64)
+            inv[perm] = np.arange(state.n)
+            new = inv[old_idx]
+            if np.array_equal(state.pid[new], pids):
+                return new
+        order = np.argsort(state.pid, kind="stable")  # fallback: search by particle id
+        pos = np.searchsorted(state.pid[order], pids)
+        return order[pos]
+
+    def _refresh_halos(self, state) -> None:
+        send_now = self._current(state, self._send_idx, self._send_pid)
+        rows = _pack(state, send_now, REFRESH_FIELDS)
+        recv, _ = self._alltoallv(rows, self._send_counts, len(REFRESH_FIELDS))
+        # the halos were appended in receive order at _halo_slots; the sort moved them
+        slots = self._current(state, self._halo_slots, self._halo_pid)
+        for j, k in enumerate(REFRESH_FIELDS):
+            getattr(state, k)[slots] = recv[:, j]
+
+    def summary(self) -> dict:
+        return {"ranks": self.size, "decomposition": "k-d tree in x-y",
+                "rebalance_threshold": self.rebalance_threshold, "rebuilds": self.rebuilds,
+                "imbalance_last": self.imbalance, "comm_seconds_rank0": self.comm_seconds,
+                "boxes": self.tree.boxes.tolist() if self.tree is not None else None}

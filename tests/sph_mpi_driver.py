@@ -1,0 +1,160 @@
+"""MPI side of tests/test_sph_mpi.py: run under ``mpiexec -n N python -m mpi4py tests/sph_mpi_driver.py``.
+
+Modes:
+``case OUT.nc``               write the small 3D dam break with an obstacle (serial helper)
+``invariants FILE STEPS``     deliberately unbalanced start (rebalance expected), then STEPS steps
+                              checking after every step: every particle owned exactly once, count
+                              and total mass conserved; every few steps: halos complete (every
+                              particle within 2h + skin of an own particle is held)
+``edge``                      a particle exactly 2h (and one exactly at the halo radius) from the
+                              neighbour's edge is sent as a halo, one just beyond is not
+``fail``                      rank 1 raises while rank 0 waits in a collective (must abort, no hang)
+Prints ``OK <mode> ...`` on rank 0 when every check passed; any failed check raises (aborts the job).
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+
+
+def build_case(path):
+    """3D dam break (column 0.12 x 0.06 x 0.10 m) in a 0.30 x 0.06 m tank with a box obstacle,
+    dx = 0.01 m: 720 fluid + 4344 boundary particles. Narrow in y, so the k-d cuts are across x,
+    the direction of the flow, and particles migrate."""
+    from solvers.sph.cases import tank_case
+    from solvers.sph.particle_file import write_particle_file
+
+    arr, at = tank_case(3, ((0, 0, 0), (0.3, 0.06, 0.12)), ((0, 0, 0), (0.12, 0.06, 0.1)), 0.01,
+                        obstacle=((0.16, 0.02, 0.0), (0.19, 0.04, 0.04)), case="dam3d_obstacle")
+    write_particle_file(path, arr, at)
+    return arr
+
+
+def _check(cond, msg):
+    if not cond:
+        raise AssertionError(msg)
+
+
+def invariants(path, steps):
+    from scipy.spatial import cKDTree
+
+    from solvers.sph import kdtree
+    from solvers.sph.mpi_domain import KDTreeDomain
+    from solvers.sph.solver import Simulation
+
+    dom = KDTreeDomain(rebalance_threshold=1.1)
+    comm = dom.comm
+    sim = Simulation.from_particle_file(path, domain=dom)
+    sim.use_threads(1)  # oversubscribed ranks: threads would only compete
+    s = sim.state
+    n_total = int(dom.allreduce([s.n], "sum")[0])
+    m_total = float(dom.allreduce([s.mass.sum()], "sum")[0])
+    # deliberately unbalanced: cuts across x every centimetre from the column's back wall, so the
+    # last rank owns all but a few lattice columns of the water
+    n = dom.size
+    cuts = 0.01 * np.arange(1, n)
+    inf = np.inf
+    edges = np.concatenate([[-inf], cuts, [inf]])
+    boxes = np.array([[edges[r], edges[r + 1], -inf, inf] for r in range(n)])
+    k = np.arange(n - 1)
+    dom.tree = kdtree.KDTree(np.zeros(n - 1, np.int64), cuts, -1 - k,
+                             np.where(k + 1 < n - 1, k + 1, -n), boxes, n)
+    dom._move(s)
+    c = dom._fluid_counts()
+    skew = float(c.max() / c.mean())
+    _check(skew > 1.1, f"the skewed start is not unbalanced ({skew})")
+    dom.migrate(s)
+    _check(dom.rebuilds == 1, f"no rebuild after a skewed start ({dom.rebuilds})")
+    _check(dom.imbalance <= 1.1, f"imbalance {dom.imbalance} after the rebuild")
+    rebuilt_imbalance = dom.imbalance
+    radius = dom.radius
+    halo_checks = 0
+    for k in range(steps):
+        sim.step()
+        s = sim.state
+        own = s.halo == 0
+        pids = comm.gather(s.pid[own].copy(), root=0)
+        if dom.is_root:
+            allp = np.concatenate(pids)
+            _check(allp.size == np.unique(allp).size, f"step {sim.step_count}: a particle is owned twice")
+            _check(allp.size == n_total - sim.removed, f"step {sim.step_count}: {allp.size} owned of "
+                   f"{n_total}")
+        m = float(dom.allreduce([s.mass[own].sum()], "sum")[0])
+        # the same masses summed in another order: round-off only
+        _check(abs(m - m_total) <= 1e-12 * m_total, f"step {sim.step_count}: mass {m} != {m_total}")
+        if k % 5 == 0:
+            dom.migrate(s)
+            dom.exchange_halos(s, refresh=False)
+            own = s.halo == 0
+            allxyz = np.concatenate(comm.allgather(np.column_stack([s.x[own], s.y[own], s.z[own]])))
+            allpid = np.concatenate(comm.allgather(s.pid[own].copy()))
+            tree = cKDTree(allxyz)
+            held = set(s.pid.tolist())
+            need = set()
+            for lst in tree.query_ball_point(np.column_stack([s.x[own], s.y[own], s.z[own]]), radius):
+                need.update(allpid[lst].tolist())
+            miss = need - held
+            _check(not miss, f"rank {dom.rank} step {sim.step_count}: {len(miss)} particles within "
+                   f"{radius} m of own particles are not held as halos")
+            halo_checks += 1
+    if dom.is_root:
+        print(f"OK invariants ranks={dom.size} steps={steps} skew={skew:.3f} "
+              f"after_rebuild={rebuilt_imbalance:.4f} rebuilds={dom.rebuilds} "
+              f"halo_checks={halo_checks} final_imbalance={dom.imbalance:.4f}", flush=True)
+
+
+def edge():
+    from solvers.sph.kdtree import KDTree
+    from solvers.sph.mpi_domain import KDTreeDomain
+    from solvers.sph.state import ParticleState
+
+    dom = KDTreeDomain()
+    _check(dom.size == 2, "edge runs on 2 ranks")
+    h = 0.013
+    skin = 0.2 * h
+    dom.radius = 2 * h + skin
+    inf = np.inf
+    dom.tree = KDTree(np.array([0]), np.array([0.0]), np.array([-1]), np.array([-2]),
+                      np.array([[-inf, 0.0, -inf, inf], [0.0, inf, -inf, inf]]), 2)
+    if dom.rank == 0:
+        x = np.array([-2 * h, -dom.radius, -np.nextafter(dom.radius, inf), -0.5])
+    else:
+        x = np.array([0.1])
+    n = x.size
+    st = ParticleState.from_arrays({"x": x, "y": np.zeros(n), "z": np.zeros(n), "vx": np.zeros(n),
+                                    "vy": np.zeros(n), "vz": np.zeros(n), "rho": np.full(n, 1000.0),
+                                    "mass": np.ones(n), "kind": np.zeros(n, np.int8)},
+                                   pid=np.arange(n) + 10 * dom.rank)
+    dom.exchange_halos(st, refresh=False)
+    if dom.rank == 1:
+        got = sorted(st.pid[st.halo == 1].tolist())
+        _check(got == [0, 1], f"halos received {got}, expected [0, 1] (at 2h and at the radius)")
+        _check(np.array_equal(st.x[st.halo == 1], [-2 * h, -dom.radius]), "halo positions")
+    ok = dom.comm.allreduce(1, op=dom.MPI.SUM)
+    if dom.rank == 0:
+        print(f"OK edge ranks={ok}", flush=True)
+
+
+def fail():
+    from mpi4py import MPI
+
+    comm = MPI.COMM_WORLD
+    if comm.Get_rank() == 1:
+        raise ValueError("rank 1 failed on purpose")
+    comm.Barrier()  # would wait forever without the abort
+
+
+if __name__ == "__main__":
+    mode = sys.argv[1]
+    if mode == "case":
+        build_case(sys.argv[2])
+    elif mode == "invariants":
+        invariants(sys.argv[2], int(sys.argv[3]))
+    elif mode == "edge":
+        edge()
+    elif mode == "fail":
+        fail()
+    else:
+        raise SystemExit(f"unknown mode {mode}")

@@ -1,0 +1,155 @@
+"""Distributed SPH (issue 7): k-d partition, MPI runs equal to the serial run, invariants, rebalance,
+halos at the edge, restart on another rank count, abort on a failing rank.
+
+The MPI parts run ``mpiexec -n N`` (MPICH from the venv; 3-4 ranks oversubscribe the CI cores, which
+MPICH allows) on the 3D dam break with an obstacle of ``tests/sph_mpi_driver.py`` (5064 particles,
+720 fluid). 100 steps instead of the issue's 200 keep the file near a minute on two shared cores;
+the front has then left the column, particles have crossed the cuts and the tree has been rebuilt
+(3 ranks: once), which is what the comparison must cover.
+
+Equality: positions to 1e-9 m. The ranks hold their particles in another order than the serial run,
+so a particle's neighbour sums may add the same terms in another order (round-off, 1e-16 m per step);
+the measured difference after 100 steps is 0 to 1e-16 m, far below the bound (1e-9 m leaves room for
+chaotic growth of round-off over longer runs).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from solvers.sph import kdtree
+
+ROOT = Path(__file__).resolve().parents[1]
+DRIVER = ROOT / "tests" / "sph_mpi_driver.py"
+STEPS = 100
+MPIEXEC = shutil.which("mpiexec", path=str(Path(sys.executable).parent)) or shutil.which("mpiexec")
+needs_mpi = pytest.mark.skipif(MPIEXEC is None, reason="mpiexec (mpich) not installed")
+ENV = {**os.environ, "NUMBA_NUM_THREADS": "1", "PYTHONPATH": str(ROOT)}
+
+
+def _run(cmd, n=None, timeout=240):
+    full = ([MPIEXEC, "-n", str(n), sys.executable, "-m", "mpi4py"] if n else [sys.executable]) + cmd
+    r = subprocess.run(full, cwd=ROOT, env=ENV, capture_output=True, text=True, timeout=timeout)
+    return r
+
+
+def _sph(args, n=None):
+    r = _run(["-m", "solvers.sph", "run", *map(str, args), "--no-vtk", "--quiet", "--end-time", "1"], n)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    return r
+
+
+@pytest.fixture(scope="module")
+def case(tmp_path_factory):
+    d = tmp_path_factory.mktemp("sph_mpi")
+    path = d / "dam3d.nc"
+    r = _run([str(DRIVER), "case", str(path)])
+    assert r.returncode == 0, r.stderr
+    _sph([path, "--out", d / "serial", "--max-steps", STEPS])
+    return d, path
+
+
+def _frames(out):
+    from solvers.sph.output import open_frames
+
+    return open_frames(out)
+
+
+def _compare(a, b, tol=1e-9):
+    assert np.array_equal(a.particle.values, b.particle.values)
+    assert np.allclose(a.time.values, b.time.values, rtol=0, atol=1e-15)
+    for k in ("x", "y", "z"):
+        err = float(np.nanmax(np.abs(a[k].values - b[k].values)))
+        assert err <= tol, f"{k} differs by {err} m"
+    return float(max(np.nanmax(np.abs(a[k].values - b[k].values)) for k in ("x", "y", "z")))
+
+
+# ------------------------------------------------------------------------------- partition
+@pytest.mark.parametrize("nranks", [1, 2, 3, 5, 7, 64])
+def test_kdtree_partition_balanced_any_rank_count(nranks):
+    rng = np.random.default_rng(1)
+    x, y = rng.random(20000) * 3.0, rng.random(20000)
+    t = kdtree.build(x, y, nranks)
+    owner = t.owner(x, y)
+    counts = np.bincount(owner, minlength=nranks)
+    # distinct random coordinates: the count-based cut is exact up to rounding of n*floor(k/2)/k at
+    # each of the log2(n) levels, a few particles
+    assert counts.max() - counts.min() <= 2 * int(np.ceil(np.log2(max(nranks, 2))))
+    # every point lies in its owner's rectangle, the rectangles tile the plane
+    for r in range(nranks):
+        assert np.all(t.distance2(x[owner == r], y[owner == r], r) == 0.0)
+
+
+def test_kdtree_split_proportion_odd_ranks():
+    # 3 ranks: the first cut gives floor(3/2) = 1 rank one third of the particles
+    x = np.arange(300, dtype=float) + 0.5
+    y = np.zeros(300)
+    t = kdtree.build(x, y, 3)
+    assert t.split[0] == pytest.approx(100.0, abs=0.5)
+    assert np.bincount(t.owner(x, y)).tolist() == [100, 100, 100]
+
+
+# ------------------------------------------------------------------------------- MPI runs
+@needs_mpi
+@pytest.mark.timeout(300)
+@pytest.mark.parametrize("nranks", [2, 3])
+def test_mpi_run_equals_serial(case, nranks):
+    d, path = case
+    out = d / f"mpi{nranks}"
+    _sph([path, "--out", out, "--max-steps", STEPS], n=nranks)
+    err = _compare(_frames(d / "serial"), _frames(out))
+    import json
+
+    info = json.loads((out / "run_info.json").read_text())
+    assert info["domain"]["ranks"] == nranks
+    assert info["mass_balance_rel"] == pytest.approx(0.0, abs=1e-12)
+    print(f"{nranks} ranks: max position difference {err:.3g} m, rebuilds {info['domain']['rebuilds']}")
+
+
+@needs_mpi
+@pytest.mark.timeout(300)
+def test_restart_on_other_rank_count(case):
+    """4 ranks for half the steps, checkpoint (one file, by particle id), 2 ranks for the rest:
+    the same particles as the serial run at the end."""
+    d, path = case
+    out = d / "restart"
+    _sph([path, "--out", out, "--max-steps", STEPS // 2], n=4)
+    _sph([path, "--out", out, "--restart", out, "--max-steps", STEPS - STEPS // 2], n=2)
+    a, b = _frames(d / "serial"), _frames(out)
+    assert float(b.time[-1]) == pytest.approx(float(a.time[-1]), rel=1e-12)
+    _compare(a.isel(time=[-1]), b.isel(time=[-1]))
+
+
+@needs_mpi
+@pytest.mark.timeout(300)
+def test_invariants_rebalance_and_halos(case):
+    """Skewed start -> one rebuild -> imbalance <= 1.1; every step: each particle owned once, count
+    and mass conserved; every 5 steps: halos complete (checked against a global neighbour search)."""
+    d, path = case
+    r = _run([str(DRIVER), "invariants", str(path), "30"], n=3)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    assert "OK invariants ranks=3" in r.stdout and "rebuilds=1" in r.stdout
+    print(r.stdout.strip())
+
+
+@needs_mpi
+@pytest.mark.timeout(120)
+def test_halo_at_exactly_2h_from_edge():
+    r = _run([str(DRIVER), "edge"], n=2)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    assert "OK edge ranks=2" in r.stdout
+
+
+@needs_mpi
+@pytest.mark.timeout(120)
+def test_exception_on_one_rank_aborts_the_job():
+    r = _run([str(DRIVER), "fail"], n=2, timeout=60)  # a hang would raise TimeoutExpired
+    assert r.returncode != 0
+    assert "rank 1 failed on purpose" in r.stderr

@@ -4,7 +4,8 @@
     Strong scaling of SPHERIC Test 2 (Kleefsman et al. 2005, ``solvers.sph.cases.spheric_test2``):
     the same particle file on each rank count, one numba thread per rank (so N ranks use N cores),
     ``--steps`` timed steps after 2 untimed ones (numba cache load, first halos). Prints per rank
-    count: wall time per step (slowest rank), parallel efficiency T1 / (N T_N), the share of the step
+    count: wall time per step (slowest rank), parallel efficiency T1 / (N T_N) in wall time and in CPU
+    time of the busiest rank (the figure for dedicated cores on a shared machine), the share of the step
     spent inside MPI calls (mean over ranks; it includes waiting for a slower rank), halo particles
     received per rank and the fluid imbalance.
 
@@ -52,13 +53,15 @@ def _rank_run(path, steps, warm):
         sim.step()
     c0 = getattr(dom, "comm_seconds", 0.0)
     t0 = time.perf_counter()
+    p0 = time.process_time()
     halos = []
     for _ in range(steps):
         sim.step()
         halos.append(int(np.count_nonzero(sim.state.halo)))
     wall = time.perf_counter() - t0
+    cpu = time.process_time() - p0
     comm = getattr(dom, "comm_seconds", 0.0) - c0
-    res = {"wall": wall, "comm": comm, "halo": float(np.mean(halos)), "n": sim.state.n,
+    res = {"wall": wall, "cpu": cpu, "comm": comm, "halo": float(np.mean(halos)), "n": sim.state.n,
            "imbalance": getattr(dom, "imbalance", 1.0), "rebuilds": getattr(dom, "rebuilds", 0)}
     if dom.size > 1:
         allr = dom.comm.gather(res, root=0)
@@ -93,18 +96,30 @@ def scaling(dx, steps, ranks, warm=2):
         res = json.loads(line[0][7:])
         wall = max(x["wall"] for x in res)
         rows.append({"ranks": nr, "s_per_step": wall / steps,
+                     "cpu_s_per_step": max(x["cpu"] for x in res) / steps,
                      "comm_share": float(np.mean([x["comm"] / x["wall"] for x in res])),
                      "halo_per_rank": float(np.mean([x["halo"] for x in res])),
                      "imbalance": res[0]["imbalance"], "rebuilds": res[0]["rebuilds"],
-                     "load_avg": os.getloadavg()[0]})
+                     "load_avg": os.getloadavg()[0],
+                     "per_rank": [{"held": x["n"], "comm_share": x["comm"] / x["wall"]}
+                                  for x in res]})
     t1 = rows[0]["s_per_step"] * rows[0]["ranks"]
-    print(f"{'ranks':>5} {'s/step':>9} {'efficiency':>10} {'comm share':>10} {'halo/rank':>10} "
-          f"{'imbalance':>9} {'load':>5}")
+    c1 = rows[0]["cpu_s_per_step"] * rows[0]["ranks"]
+    print(f"{'ranks':>5} {'s/step':>9} {'efficiency':>10} {'cpu eff.':>9} {'comm share':>10} "
+          f"{'halo/rank':>10} {'imbalance':>9} {'load':>5}")
     for r in rows:
         r["efficiency"] = t1 / (r["ranks"] * r["s_per_step"])
+        # CPU seconds of the busiest rank: what a dedicated core per rank would take (MPICH polls
+        # while it waits, so waiting counts as CPU time); on a shared machine wall time also holds
+        # the time a rank was descheduled for other processes
+        r["efficiency_cpu"] = c1 / (r["ranks"] * r["cpu_s_per_step"])
         print(f"{r['ranks']:>5} {r['s_per_step']:>9.4f} {r['efficiency']:>10.3f} "
+              f"{r['efficiency_cpu']:>9.3f} "
               f"{r['comm_share']:>10.3f} {r['halo_per_rank']:>10.0f} {r['imbalance']:>9.4f} "
               f"{r['load_avg']:>5.2f}")
+        if r["ranks"] > 1:
+            print("      per rank (held particles incl. halos, comm share): " +
+                  ", ".join(f"{p['held']} {p['comm_share']:.3f}" for p in r["per_rank"]))
     return {"case": "spheric_test2", "dx": dx, "particles": n, "fluid": nf, "steps": steps,
             "rows": rows}
 

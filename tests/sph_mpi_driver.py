@@ -76,10 +76,11 @@ def invariants(path, steps):
         s = sim.state
         own = s.halo == 0
         pids = comm.gather(s.pid[own].copy(), root=0)
+        removed = int(dom.allreduce([sim.removed], "sum")[0])
         if dom.is_root:
             allp = np.concatenate(pids)
             _check(allp.size == np.unique(allp).size, f"step {sim.step_count}: a particle is owned twice")
-            _check(allp.size == n_total - sim.removed, f"step {sim.step_count}: {allp.size} owned of "
+            _check(allp.size == n_total - removed, f"step {sim.step_count}: {allp.size} owned of "
                    f"{n_total}")
         m = float(dom.allreduce([s.mass[own].sum()], "sum")[0])
         # the same masses summed in another order: round-off only

@@ -157,7 +157,7 @@ def _find_cut(c: np.ndarray, lo: float, hi: float, target: int, rsum) -> float:
     """
     if hi <= lo:
         return float(hi) + (abs(hi) * 1e-12 + 1e-12) if target > 0 else float(lo)
-    a, b = float(lo), float(hi) * (1 + 1e-15) + 1e-300  # count(< a) <= target, count(< b*) = total
+    a, b = float(lo), float(np.nextafter(hi, np.inf))  # count(< a) <= target < count(< b)
     cs = np.sort(c)
     ca = float(rsum([np.count_nonzero(c < a)])[0])
     tol = 1e-9 * (hi - lo)

@@ -291,12 +291,12 @@ class Simulation:
     def diagnostics(self) -> dict:
         s = self.state
         ke, v2, m, cnt = K.fluid_sums(s.vx, s.vy, s.vz, s.mass, s.kind, s.halo)
-        ke, m, cnt = self.domain.allreduce([ke, m, cnt], "sum")
+        ke, m, cnt, rem, rem_m = self.domain.allreduce(
+            [ke, m, cnt, self.removed, self.removed_mass], "sum")
         v2 = float(self.domain.allreduce([v2], "max")[0])
         return {"time": self.t, "step": self.step_count, "dt": self.dt_last,
                 "kinetic_energy": float(ke), "max_speed": math.sqrt(v2), "n_fluid": int(cnt),
-                "fluid_mass": float(m), "removed": int(self.removed),
-                "removed_mass": float(self.removed_mass)}
+                "fluid_mass": float(m), "removed": int(rem), "removed_mass": float(rem_m)}
 
     def pressure(self) -> np.ndarray:
         return K.tait_pressure(self.state.rho, self.rho0, self.b_coef, self.params.gamma)
@@ -304,8 +304,9 @@ class Simulation:
     # ------------------------------------------------------------------ checkpoint state
     def checkpoint_dict(self) -> dict:
         d = {f"state_{k}": v for k, v in self.state.arrays().items()}
-        d.update(t=self.t, step=self.step_count, dt_last=self.dt_last, removed=self.removed,
-                 removed_mass=self.removed_mass, c0=self.c0)
+        rem, rem_m = self.domain.allreduce([self.removed, self.removed_mass], "sum")  # all ranks
+        d.update(t=self.t, step=self.step_count, dt_last=self.dt_last, removed=int(rem),
+                 removed_mass=float(rem_m), c0=self.c0)
         return d
 
     def restore_clock(self, d: dict) -> None:
@@ -314,6 +315,8 @@ class Simulation:
         self.dt_last = float(d["dt_last"])
         self.removed = int(d["removed"])
         self.removed_mass = float(d["removed_mass"])
+        if getattr(self.domain, "rank", 0) != 0:  # MPI: the stored totals count once, on rank 0
+            self.removed, self.removed_mass = 0, 0.0
 
 
 def fmt_pos(s: ParticleState, i: int) -> str:

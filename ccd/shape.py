@@ -63,9 +63,9 @@ def _shp_path(path) -> Path:
     return path if path.suffix == ".shp" else path.with_suffix(".shp")
 
 
-def _rings(poly: Polygon) -> list[list[tuple[float, float]]]:
-    poly = shapely.geometry.polygon.orient(poly, sign=-1.0)  # exterior clockwise, holes ccw
-    return [list(poly.exterior.coords)] + [list(r.coords) for r in poly.interiors]
+def _rings(poly: Polygon) -> list:
+    """Rings of a polygon already oriented (exterior clockwise) as coordinate arrays."""
+    return [poly.exterior.coords[:]] + [r.coords[:] for r in poly.interiors]
 
 
 def write_buildings(path, layer: BuildingLayer, history: str | None = None) -> Path:
@@ -75,11 +75,14 @@ def write_buildings(path, layer: BuildingLayer, history: str | None = None) -> P
         if name not in layer.attrs:
             raise CCDError(shp, f"building attribute {name!r} is missing",
                            fix=f"every CCD building layer needs {list(BUILDING_FIELDS)}")
-    for i, g in enumerate(layer.geometries):
-        if not isinstance(g, Polygon) or g.is_empty or not g.is_valid:
-            raise CCDError(shp, f"geometry {i} is not a valid non-empty Polygon ({g.geom_type})",
-                           record=f"bid={layer.attrs['bid'][i]}",
-                           fix="clean geometries before writing (scripts.build_buildings does)")
+    geoms = np.empty(len(layer.geometries), dtype=object)
+    geoms[:] = layer.geometries
+    ok = (shapely.get_type_id(geoms) == 3) & ~shapely.is_empty(geoms) & shapely.is_valid(geoms)
+    if not ok.all():
+        i = int(np.flatnonzero(~ok)[0])
+        raise CCDError(shp, f"geometry {i} is not a valid non-empty Polygon ({geoms[i].geom_type})",
+                       record=f"bid={layer.attrs['bid'][i]}",
+                       fix="clean geometries before writing (scripts.build_buildings does)")
     names = [n for n in _ALL_FIELDS if n in layer.attrs] + \
             [n for n in layer.attrs if n not in _ALL_FIELDS]
     targets = [shp.with_suffix(s) if not s.startswith(".prov") else shp.with_name(shp.stem + s)
@@ -91,17 +94,19 @@ def write_buildings(path, layer: BuildingLayer, history: str | None = None) -> P
             for n in names:
                 ftype, size, dec, _, _ = _ALL_FIELDS.get(n, ("C", 80, 0, "", ""))
                 w.field(n, ftype, size=size, decimal=dec)
-            for i, g in enumerate(layer.geometries):
+            # Shapefile convention: exterior rings clockwise, holes counter-clockwise.
+            oriented = shapely.orient_polygons(geoms, exterior_cw=True)
+            columns = []
+            for n in names:
+                ftype = _ALL_FIELDS.get(n, ("C",))[0]
+                values = np.asarray(layer.attrs[n])
+                columns.append([bool(v) for v in values] if ftype == "L" else
+                               values.astype(np.int64).tolist() if ftype == "N" else
+                               values.astype(np.float64).tolist() if ftype == "F" else
+                               [str(v) for v in values])
+            for g, rec in zip(oriented, zip(*columns)):
                 w.poly(_rings(g))
-                rec = []
-                for n in names:
-                    v = layer.attrs[n][i]
-                    ftype = _ALL_FIELDS.get(n, ("C",))[0]
-                    rec.append(bool(v) if ftype == "L" else
-                               int(v) if ftype == "N" else
-                               float(v) if ftype == "F" else str(v))
                 w.record(*rec)
-        # pyshp wrote <tmpstem>.shp/.shx/.dbf, which are exactly the temporary names of those parts.
         tmps[SIDECARS.index(".prj")].write_text(layer.crs.to_wkt("WKT1_ESRI"))
         tmps[SIDECARS.index(".cpg")].write_text("UTF-8")
         hist = list(layer.history) + ([history] if history else [])
@@ -147,8 +152,11 @@ def read_buildings(path, crs=None, required=tuple(BUILDING_FIELDS)) -> BuildingL
         if sr.shape.shapeType not in (shapefile.POLYGON, shapefile.POLYGONZ, shapefile.POLYGONM):
             raise CCDError(shp, f"shape type {sr.shape.shapeTypeName} is not a polygon",
                            record=f"record {i}")
-        g = shapely_shape(sr.shape.__geo_interface__)
-        parts = list(g.geoms) if g.geom_type == "MultiPolygon" else [g]
+        if len(sr.shape.parts) == 1:  # the common case, without pyshp's ring sorting
+            parts = [Polygon(sr.shape.points)]
+        else:
+            g = shapely_shape(sr.shape.__geo_interface__)
+            parts = list(g.geoms) if g.geom_type == "MultiPolygon" else [g]
         for p in parts:
             geoms.append(p)
             rows.append(list(sr.record))

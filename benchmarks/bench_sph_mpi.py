@@ -41,12 +41,12 @@ sys.path.insert(0, str(ROOT))
 
 
 # ---------------------------------------------------------------------------------- scaling
-def _rank_run(path, steps, warm):
+def _rank_run(path, steps, warm, boundary_weight=0.0):
     """Inside mpiexec: time ``steps`` steps after ``warm`` ones; rank 0 prints one JSON line."""
     from solvers.sph.domain import default_domain
     from solvers.sph.solver import Simulation
 
-    dom = default_domain()
+    dom = default_domain(boundary_weight=boundary_weight)
     sim = Simulation.from_particle_file(path, domain=dom)
     sim.use_threads(1)
     for _ in range(warm):
@@ -71,7 +71,7 @@ def _rank_run(path, steps, warm):
         print("RESULT " + json.dumps(allr), flush=True)
 
 
-def scaling(dx, steps, ranks, warm=2):
+def scaling(dx, steps, ranks, warm=2, boundary_weight=0.0):
     from solvers.sph.cases import spheric_test2
     from solvers.sph.particle_file import write_particle_file
 
@@ -88,7 +88,7 @@ def scaling(dx, steps, ranks, warm=2):
     rows = []
     for nr in ranks:
         cmd = [str(mpiexec), "-n", str(nr), sys.executable, "-m", "mpi4py", __file__, "_rank",
-               str(path), str(steps), str(warm)]
+               str(path), str(steps), str(warm), str(boundary_weight)]
         r = subprocess.run(cmd, capture_output=True, text=True, env=env)
         line = [ln for ln in r.stdout.splitlines() if ln.startswith("RESULT ")]
         if r.returncode != 0 or not line:
@@ -120,7 +120,7 @@ def scaling(dx, steps, ranks, warm=2):
         if r["ranks"] > 1:
             print("      per rank (held particles incl. halos, comm share): " +
                   ", ".join(f"{p['held']} {p['comm_share']:.3f}" for p in r["per_rank"]))
-    return {"case": "spheric_test2", "dx": dx, "particles": n, "fluid": nf, "steps": steps,
+    return {"case": "spheric_test2", "dx": dx, "boundary_weight": boundary_weight, "particles": n, "fluid": nf, "steps": steps,
             "rows": rows}
 
 
@@ -199,19 +199,21 @@ def main(argv=None):
     s.add_argument("--dx", type=float, default=0.02)
     s.add_argument("--steps", type=int, default=10)
     s.add_argument("--ranks", type=int, nargs="+", default=[1, 2])
+    s.add_argument("--boundary-weight", type=float, default=0.0,
+                   help="load of a boundary particle in the k-d balance (0: fluid count, the study)")
     s.add_argument("--json", default=None)
     m = sub.add_parser("model")
     m.add_argument("--ranks", type=int, default=64)
     m.add_argument("--dx", type=float, default=1.0)
     m.add_argument("--json", default=None)
     a = ap.parse_args(argv)
-    res = scaling(a.dx, a.steps, a.ranks) if a.cmd == "scaling" else model(a.ranks, a.dx)
+    res = scaling(a.dx, a.steps, a.ranks, boundary_weight=a.boundary_weight) if a.cmd == "scaling" else model(a.ranks, a.dx)
     if a.json:
         Path(a.json).write_text(json.dumps(res, indent=1))
 
 
 if __name__ == "__main__":
     if len(sys.argv) > 1 and sys.argv[1] == "_rank":
-        _rank_run(sys.argv[2], int(sys.argv[3]), int(sys.argv[4]))
+        _rank_run(sys.argv[2], int(sys.argv[3]), int(sys.argv[4]), float(sys.argv[5]))
     else:
         main()

@@ -96,6 +96,16 @@ def test_kdtree_split_proportion_odd_ranks():
     assert np.bincount(t.owner(x, y)).tolist() == [100, 100, 100]
 
 
+def test_kdtree_weighted_balance():
+    # boundary weight 0.5: the cut balances fluid + 0.5 x boundary, not the fluid count
+    x = np.concatenate([np.arange(100) + 0.5, np.arange(100, 300) + 0.5])
+    w = np.concatenate([np.ones(100), np.full(200, 0.5)])  # fluid on the left, boundary on the right
+    t = kdtree.build(x, np.zeros(300), 2, weights=w)
+    o = t.owner(x, np.zeros(300))
+    assert np.bincount(o, weights=w).tolist() == [100.0, 100.0]
+    assert t.split[0] == pytest.approx(100.0, abs=0.5)
+
+
 # ------------------------------------------------------------------------------- MPI runs
 @needs_mpi
 @pytest.mark.timeout(300)

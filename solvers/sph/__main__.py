@@ -75,6 +75,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--rebalance-threshold", type=float, default=1.1,
                    help="MPI: rebuild the k-d decomposition when the fluid count max/mean over "
                         "ranks exceeds this (default 1.1)")
+    r.add_argument("--boundary-weight", type=float, default=0.0,
+                   help="MPI: load of a boundary particle relative to a fluid one in the balance "
+                        "(default 0: balance fluid particles, the study's rule)")
     return ap
 
 
@@ -122,7 +125,8 @@ def cmd_run(a) -> int:
     from .state import ParticleState
 
     out = Path(a.out)
-    domain = default_domain(rebalance_threshold=a.rebalance_threshold)
+    domain = default_domain(rebalance_threshold=a.rebalance_threshold,
+                            boundary_weight=a.boundary_weight)
     setup_logging(out, a.quiet, append=a.restart is not None, rank=domain.rank)
     log = logging.getLogger("solvers.sph")
     given = {fld: getattr(a, flag[2:].replace("-", "_")) for flag, (fld, _, _) in PHYSICS.items()}

@@ -51,10 +51,11 @@ class SerialDomain:
         return arrays
 
 
-def default_domain(rebalance_threshold: float = 1.1):
+def default_domain(rebalance_threshold: float = 1.1, boundary_weight: float = 0.0):
     """SerialDomain for one process; :class:`~solvers.sph.mpi_domain.KDTreeDomain` when the job is
     an MPI job of more than one rank (``mpiexec -n N python -m mpi4py -m solvers.sph ...``).
-    ``rebalance_threshold``: fluid imbalance max/mean above which the k-d tree is rebuilt."""
+    ``rebalance_threshold``: load imbalance max/mean above which the k-d tree is rebuilt;
+    ``boundary_weight``: a boundary particle's share of the load (0: fluid particles only)."""
     import sys
 
     if "mpi4py" in sys.modules or "mpi4py.MPI" in sys.modules:
@@ -67,5 +68,6 @@ def default_domain(rebalance_threshold: float = 1.1):
         if size > 1:
             from .mpi_domain import KDTreeDomain  # noqa: PLC0415
 
-            return KDTreeDomain(MPI.COMM_WORLD, rebalance_threshold=rebalance_threshold)
+            return KDTreeDomain(MPI.COMM_WORLD, rebalance_threshold=rebalance_threshold,
+                                boundary_weight=boundary_weight)
     return SerialDomain()

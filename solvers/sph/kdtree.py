@@ -82,8 +82,10 @@ def _local_max(v):
     return np.asarray(v, dtype=np.float64)
 
 
-def build(x: np.ndarray, y: np.ndarray, nranks: int, reduce_sum=None, reduce_max=None) -> KDTree:
-    """k-d tree of ``nranks`` leaves balancing the points ``(x, y)`` (the fluid particles, m).
+def build(x: np.ndarray, y: np.ndarray, nranks: int, reduce_sum=None, reduce_max=None,
+          weights: np.ndarray | None = None) -> KDTree:
+    """k-d tree of ``nranks`` leaves balancing the points ``(x, y)`` (the fluid particles, m), or
+    their ``weights`` (a cost per point, default 1).
 
     ``reduce_sum`` / ``reduce_max`` combine small float arrays over the ranks (``None``: the points
     are all there is). Every rank must call this with the same ``nranks``: the reductions are
@@ -95,6 +97,7 @@ def build(x: np.ndarray, y: np.ndarray, nranks: int, reduce_sum=None, reduce_max
     rmax = reduce_max or _local_max
     x = np.asarray(x, np.float64)
     y = np.asarray(y, np.float64)
+    w = np.ones(x.shape[0]) if weights is None else np.asarray(weights, np.float64)
     nint = max(nranks - 1, 0)
     axis = np.zeros(nint, np.int64)
     split = np.zeros(nint, np.float64)
@@ -109,12 +112,12 @@ def build(x: np.ndarray, y: np.ndarray, nranks: int, reduce_sum=None, reduce_max
             return -1 - r0
         k = counter[0]
         counter[0] += 1
-        xs, ys = x[sel], y[sel]
+        xs, ys, ws = x[sel], y[sel], w[sel]
         big = np.finfo(np.float64).max
         # bounding box of the node's points: max(x), max(-x), max(y), max(-y), count
         bb = rmax([xs.max() if xs.size else -big, -xs.min() if xs.size else -big,
                    ys.max() if ys.size else -big, -ys.min() if ys.size else -big])
-        total = float(rsum([xs.size])[0])
+        total = float(rsum([ws.sum()])[0])
         if total > 0:
             ext = (bb[0] + bb[1], bb[2] + bb[3])
             ax = 0 if ext[0] >= ext[1] else 1
@@ -124,9 +127,11 @@ def build(x: np.ndarray, y: np.ndarray, nranks: int, reduce_sum=None, reduce_max
             lo = rect[0] if np.isfinite(rect[0]) else 0.0
             hi = rect[1] if np.isfinite(rect[1]) else lo
         nl = n // 2
-        target = round(total * nl / n)
+        target = total * nl / n
+        if weights is None:
+            target = round(target)
         c = xs if ax == 0 else ys
-        s = _find_cut(c, lo, hi, target, rsum)
+        s = _find_cut(c, ws, lo, hi, target, rsum)
         axis[k], split[k] = ax, s
         rl, rr = list(rect), list(rect)
         if ax == 0:
@@ -148,8 +153,9 @@ def build(x: np.ndarray, y: np.ndarray, nranks: int, reduce_sum=None, reduce_max
     return KDTree(axis, split, left, right, boxes, nranks)
 
 
-def _find_cut(c: np.ndarray, lo: float, hi: float, target: int, rsum) -> float:
-    """A cut s with count(c < s) as close to ``target`` as the distinct coordinates allow.
+def _find_cut(c: np.ndarray, w: np.ndarray, lo: float, hi: float, target: float, rsum) -> float:
+    """A cut s with count(c < s) (the weight ``w`` below s) as close to ``target`` as the distinct
+    coordinates allow.
 
     The bracket [a, b] (count(< a) <= target < count(< b)) is narrowed by NCUT candidates per
     reduction; candidates are never equal to a lattice coordinate except by chance, so a lattice
@@ -158,13 +164,15 @@ def _find_cut(c: np.ndarray, lo: float, hi: float, target: int, rsum) -> float:
     if hi <= lo:
         return float(hi) + (abs(hi) * 1e-12 + 1e-12) if target > 0 else float(lo)
     a, b = float(lo), float(np.nextafter(hi, np.inf))  # count(< a) <= target < count(< b)
-    cs = np.sort(c)
-    ca = float(rsum([np.count_nonzero(c < a)])[0])
+    order = np.argsort(c, kind="stable")
+    cs = c[order]
+    cw = np.concatenate([[0.0], np.cumsum(w[order])])  # weight of the first k sorted points
+    ca = float(rsum([w[c < a].sum()])[0])
     tol = 1e-9 * (hi - lo)
     best_s, best_err = a, abs(ca - target)
     for _ in range(MAX_ROUNDS):
         cuts = np.linspace(a, b, NCUT + 2)[1:-1]
-        counts = rsum(np.searchsorted(cs, cuts, side="left").astype(np.float64))
+        counts = rsum(cw[np.searchsorted(cs, cuts, side="left")])
         for s, cnt in zip(cuts, counts):
             err = abs(cnt - target)
             if err < best_err:

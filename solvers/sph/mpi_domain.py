@@ -11,6 +11,9 @@
                       rebuilds the tree (:func:`solvers.sph.kdtree.build` with reductions, no
                       gathering of positions) when it exceeds ``rebalance_threshold`` (default 1.1),
                       migrating again; rebuilds are counted and logged.
+                      The load is the fluid-particle count (the study's rule); ``boundary_weight``
+                      > 0 (``--boundary-weight``) adds that fraction of each own boundary
+                      particle, for cases whose boundary particles are unevenly spread.
 ``exchange_halos``    ``refresh=False``: own particles (fluid and boundary) within
                       ``R = 2h + skin`` (x-y distance) of a neighbour's rectangle are sent with x, y,
                       z, vx, vy, vz, rho, mass, kind and pid and appended with ``halo = 1``.
@@ -79,7 +82,7 @@ def _unpack(buf: np.ndarray, fields) -> dict:
 class KDTreeDomain:
     """k-d tree decomposition over ``comm`` (default ``MPI.COMM_WORLD``)."""
 
-    def __init__(self, comm=None, rebalance_threshold: float = 1.1):
+    def __init__(self, comm=None, rebalance_threshold: float = 1.1, boundary_weight: float = 0.0):
         from mpi4py import MPI
 
         self.MPI = MPI
@@ -90,6 +93,11 @@ class KDTreeDomain:
             raise ValueError(f"--rebalance-threshold {rebalance_threshold}: must be above 1 "
                              "(max/mean fluid count)")
         self.rebalance_threshold = float(rebalance_threshold)
+        if not 0.0 <= boundary_weight <= 1.0:
+            raise ValueError(f"--boundary-weight {boundary_weight}: must be in [0, 1]")
+        # load of a rank = own fluid particles + boundary_weight x own boundary particles; 0 is the
+        # study's rule (balance fluid particles), > 0 also spreads the boundary work
+        self.boundary_weight = float(boundary_weight)
         self.tree: kdtree.KDTree | None = None
         self.sim = None
         self.radius = None
@@ -165,16 +173,27 @@ class KDTreeDomain:
                              " at start -- every rank must read the same particle file/checkpoint")
         if np.any(s.halo != 0):
             raise ValueError(f"{sim.source}: the initial state holds halo particles")
-        f = s.kind == 0
-        self.tree = kdtree.build(s.x[f], s.y[f], self.size)
+        f, w = self._weights(s)
+        self.tree = kdtree.build(s.x[f], s.y[f], self.size, weights=w)
         s.keep(self.tree.owner(s.x, s.y) == self.rank)
         self._log_balance("initial decomposition")
 
+    def _weights(self, s):
+        """(selection, weights) of the particles the tree balances; weights None = count."""
+        if self.boundary_weight == 0.0:
+            return s.kind == 0, None
+        own = s.halo == 0
+        return own, np.where(s.kind[own] == 0, 1.0, self.boundary_weight)
+
     def _fluid_counts(self) -> np.ndarray:
+        """Load per rank: own fluid particles (+ boundary_weight x own boundary particles)."""
         s = self.sim.state
-        nf = int(np.count_nonzero((s.kind == 0) & (s.halo == 0)))
+        own = s.halo == 0
+        nf = float(np.count_nonzero(own & (s.kind == 0)))
+        if self.boundary_weight > 0:
+            nf += self.boundary_weight * float(np.count_nonzero(own & (s.kind != 0)))
         t0 = time.perf_counter()
-        c = np.array(self.comm.allgather(nf), np.int64)
+        c = np.array(self.comm.allgather(nf), np.float64)
         self.comm_seconds += time.perf_counter() - t0
         return c
 
@@ -182,8 +201,9 @@ class KDTreeDomain:
         c = self._fluid_counts()
         self.imbalance = float(c.max() / c.mean()) if c.mean() > 0 else 1.0
         if self.is_root:
-            log.info("%s on %d ranks: fluid particles per rank %d..%d, imbalance max/mean %.4f",
-                     what, self.size, int(c.min()), int(c.max()), self.imbalance)
+            log.info("%s on %d ranks: load (fluid + %g x boundary particles) per rank %.0f..%.0f, "
+                     "imbalance max/mean %.4f", what, self.size, self.boundary_weight, c.min(),
+                     c.max(), self.imbalance)
 
     # ------------------------------------------------------------------ hooks
     def migrate(self, state) -> None:
@@ -194,10 +214,10 @@ class KDTreeDomain:
         self.imbalance = float(c.max() / c.mean()) if c.mean() > 0 else 1.0
         if self.imbalance > self.rebalance_threshold:
             before = self.imbalance
-            f = state.kind == 0
+            f, w = self._weights(state)
             self.tree = kdtree.build(state.x[f], state.y[f], self.size,
                                      reduce_sum=lambda v: self.allreduce(v, "sum"),
-                                     reduce_max=lambda v: self.allreduce(v, "max"))
+                                     reduce_max=lambda v: self.allreduce(v, "max"), weights=w)
             self._move(state)
             self.rebuilds += 1
             c = self._fluid_counts()
@@ -279,5 +299,6 @@ class KDTreeDomain:
     def summary(self) -> dict:
         return {"ranks": self.size, "decomposition": "k-d tree in x-y",
                 "rebalance_threshold": self.rebalance_threshold, "rebuilds": self.rebuilds,
+                "boundary_weight": self.boundary_weight,
                 "imbalance_last": self.imbalance, "comm_seconds_rank0": self.comm_seconds,
                 "boxes": self.tree.boxes.tolist() if self.tree is not None else None}

@@ -163,3 +163,25 @@ def test_exception_on_one_rank_aborts_the_job():
     r = _run([str(DRIVER), "fail"], n=2, timeout=60)  # a hang would raise TimeoutExpired
     assert r.returncode != 0
     assert "rank 1 failed on purpose" in r.stderr
+
+
+@needs_mpi
+@pytest.mark.timeout(180)
+def test_blowup_on_some_ranks_stops_all_with_the_message(case, tmp_path):
+    """--max-speed 0.05 m/s trips within a few steps at the front, which only the downstream rank
+    holds: every rank stops at the same step (the check is collective), the last frame is gathered
+    and written whole, the exit status is non-zero and rank 0's run.log names the particle."""
+    d, path = case
+    out = tmp_path / "blow"
+    r = _run(["-m", "solvers.sph", "run", str(path), "--out", str(out), "--end-time", "1",
+              "--max-steps", "50", "--no-vtk", "--quiet", "--max-speed", "0.05"], n=2, timeout=120)
+    assert r.returncode != 0
+    log = (out / "run.log").read_text()
+    assert "rank 1: step" in log and "fluid particle" in log and "above the limit 0.05" in log
+    frames = sorted((out / "frames").glob("frame_*.nc"))
+    assert len(frames) == 2  # frame 0 and the state at failure
+    import xarray as xr
+
+    with xr.open_dataset(frames[-1]) as ds:
+        assert ds.sizes["particle"] == 720
+        assert float(ds.time) > 0

@@ -46,6 +46,10 @@ class SerialDomain:
             raise ValueError(f"allreduce op {op!r}")
         return np.asarray(values, dtype=np.float64)
 
+    def first_message(self, msg):
+        """The message of the lowest rank that has one (collective; here: ``msg``)."""
+        return msg
+
     def gather(self, arrays: dict) -> dict:
         """Arrays of every rank concatenated on the root (here: the arrays themselves)."""
         return arrays

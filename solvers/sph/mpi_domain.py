@@ -32,8 +32,8 @@ particle, 72 B, so 5.9 million particles need 0.42 GB on rank 0 for the moment o
 checkpoint 0.5 GB), the order of what reading the particle file costs every rank anyway; per-rank
 parts would be the next step beyond some 50 million particles.
 
-Failure: a sanity-check failure is made collective by the solver (every rank raises, the one that
-found it with its particle's message); any other exception on one rank ends the process with a
+Failure: a sanity-check failure is made collective by the solver (every rank raises the message of
+the first rank that found a bad particle, so run.log on rank 0 names it); any other exception on one rank ends the process with a
 non-zero exit, which ``python -m mpi4py`` turns into ``MPI_Abort`` of the whole job -- no rank waits
 in a collective for a rank that is gone.
 """
@@ -160,6 +160,14 @@ class KDTreeDomain:
                 self.comm.Gatherv(a, None, root=0)
         self.comm_seconds += time.perf_counter() - t0
         return out
+
+    def first_message(self, msg: str | None) -> str | None:
+        """The message of the lowest rank that has one, prefixed with that rank (collective)."""
+        msgs = self.comm.allgather(msg)
+        for r, m in enumerate(msgs):
+            if m is not None:
+                return f"rank {r}: {m}"
+        return None
 
     # ------------------------------------------------------------------ set-up
     def attach(self, sim) -> None:

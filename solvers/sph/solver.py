@@ -266,26 +266,29 @@ class Simulation:
         lo, hi = self.params.rho_band
         i = K.first_bad(s.x, s.y, s.z, s.vx, s.vy, s.vz, s.rho, s.kind, s.halo,
                         self.max_speed ** 2, lo * self.rho0, hi * self.rho0)
-        # collective: every rank stops together (the failing one below with the particle's message)
+        # collective: every rank stops together, all with the message of the first failing rank
         anybad = self.domain.allreduce([1.0 if i >= 0 else 0.0], "max")[0] > 0
-        if i < 0:
-            if anybad:
-                raise SPHError(f"step {self.step_count}, t={self.t:.6g} s: another rank stopped the "
-                               "run (its message names the particle)")
+        if not anybad:
             return
-        kind = "fluid" if s.kind[i] == K.FLUID else "boundary"
-        vals = np.array([s.x[i], s.y[i], s.z[i], s.vx[i], s.vy[i], s.vz[i], s.rho[i]])
-        speed = math.sqrt(s.vx[i] ** 2 + s.vy[i] ** 2 + s.vz[i] ** 2)
-        if not np.all(np.isfinite(vals)):
-            what = "a non-finite position, velocity or density"
-        elif not lo * self.rho0 <= s.rho[i] <= hi * self.rho0:
-            what = (f"density {s.rho[i]:.6g} kg/m^3 outside the band [{lo * self.rho0:g}, "
-                    f"{hi * self.rho0:g}]")
-        else:
-            what = f"speed {speed:.4g} m/s above the limit {self.max_speed:.4g} m/s"
-        raise SPHError(f"step {self.step_count}, t={self.t:.6g} s: {kind} particle {int(s.pid[i])} "
-                       f"at {fmt_pos(s, i)} m has {what} -- the run is unstable; fix: a smaller dt "
-                       "or cfl, a larger c0, or check the particle file near that point")
+        msg = None
+        if i >= 0:
+            kind = "fluid" if s.kind[i] == K.FLUID else "boundary"
+            vals = np.array([s.x[i], s.y[i], s.z[i], s.vx[i], s.vy[i], s.vz[i], s.rho[i]])
+            speed = math.sqrt(s.vx[i] ** 2 + s.vy[i] ** 2 + s.vz[i] ** 2)
+            if not np.all(np.isfinite(vals)):
+                what = "a non-finite position, velocity or density"
+            elif not lo * self.rho0 <= s.rho[i] <= hi * self.rho0:
+                what = (f"density {s.rho[i]:.6g} kg/m^3 outside the band [{lo * self.rho0:g}, "
+                        f"{hi * self.rho0:g}]")
+            else:
+                what = f"speed {speed:.4g} m/s above the limit {self.max_speed:.4g} m/s"
+            msg = (f"step {self.step_count}, t={self.t:.6g} s: {kind} particle {int(s.pid[i])} "
+                   f"at {fmt_pos(s, i)} m has {what} -- the run is unstable; fix: a smaller dt "
+                   "or cfl, a larger c0, or check the particle file near that point")
+        share = getattr(self.domain, "first_message", None)
+        if share is not None:
+            msg = share(msg)
+        raise SPHError(msg or f"step {self.step_count}: another rank stopped the run")
 
     # ------------------------------------------------------------------ diagnostics
     def diagnostics(self) -> dict:

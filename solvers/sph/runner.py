@@ -195,6 +195,9 @@ def run(sim, out_dir, opts: RunOptions, probes=None, restart: dict | None = None
         wall = time.monotonic() - wall0
         if status == "completed" or collective:
             d = sim.diagnostics()
+            if getattr(sim.domain, "size", 1) > 1:  # particles of all ranks (own, no halos)
+                n_particles = int(sim.domain.allreduce(
+                    [np.count_nonzero(sim.state.halo == 0)], "sum")[0])
         else:
             d = {"fluid_mass": math.nan, "removed": sim.removed, "removed_mass": sim.removed_mass}
         info.update(status=status, t_end=sim.t, steps=sim.step_count, steps_this_run=steps_here,

@@ -120,7 +120,8 @@ def scaling(dx, steps, ranks, warm=2, boundary_weight=0.0):
         if r["ranks"] > 1:
             print("      per rank (held particles incl. halos, comm share): " +
                   ", ".join(f"{p['held']} {p['comm_share']:.3f}" for p in r["per_rank"]))
-    return {"case": "spheric_test2", "dx": dx, "boundary_weight": boundary_weight, "particles": n, "fluid": nf, "steps": steps,
+    return {"case": "spheric_test2", "dx": dx, "boundary_weight": boundary_weight,
+            "particles": n, "fluid": nf, "steps": steps,
             "rows": rows}
 
 
@@ -207,7 +208,10 @@ def main(argv=None):
     m.add_argument("--dx", type=float, default=1.0)
     m.add_argument("--json", default=None)
     a = ap.parse_args(argv)
-    res = scaling(a.dx, a.steps, a.ranks, boundary_weight=a.boundary_weight) if a.cmd == "scaling" else model(a.ranks, a.dx)
+    if a.cmd == "scaling":
+        res = scaling(a.dx, a.steps, a.ranks, boundary_weight=a.boundary_weight)
+    else:
+        res = model(a.ranks, a.dx)
     if a.json:
         Path(a.json).write_text(json.dumps(res, indent=1))
 

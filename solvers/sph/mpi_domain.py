@@ -27,15 +27,16 @@
 
 Output choice: rank 0 gathers each frame and checkpoint and writes one file, the same files as a
 serial run (downstream scripts read ``frames/frame_NNNNNN.nc`` directly, and one checkpoint keyed by
-particle id restarts on any rank count). Memory: a frame is 8 float64 fields + the id per fluid
-particle, 72 B, so 5.9 million particles need 0.42 GB on rank 0 for the moment of writing (a
-checkpoint 0.5 GB), the order of what reading the particle file costs every rank anyway; per-rank
-parts would be the next step beyond some 50 million particles.
+particle id restarts on any rank count). Memory on rank 0 while writing: a frame holds 8 float64
+fields + the id per fluid particle (72 B), 0.27 GB for the study's 3.7 million fluid particles; a
+checkpoint every particle (74 B), 0.44 GB for its 5.9 million -- the order of what reading the
+particle file costs every rank at the start anyway. Per-rank parts would be the next step beyond
+some 50 million particles.
 
 Failure: a sanity-check failure is made collective by the solver (every rank raises the message of
-the first rank that found a bad particle, so run.log on rank 0 names it); any other exception on one rank ends the process with a
-non-zero exit, which ``python -m mpi4py`` turns into ``MPI_Abort`` of the whole job -- no rank waits
-in a collective for a rank that is gone.
+the first rank that found a bad particle, so run.log on rank 0 names it); any other exception on
+one rank ends the process with a non-zero exit, which ``python -m mpi4py`` turns into
+``MPI_Abort`` of the whole job -- no rank waits in a collective for a rank that is gone.
 """
 
 from __future__ import annotations

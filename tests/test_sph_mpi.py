@@ -52,7 +52,10 @@ def case(tmp_path_factory):
     path = d / "dam3d.nc"
     r = _run([str(DRIVER), "case", str(path)])
     assert r.returncode == 0, r.stderr
-    _sph([path, "--out", d / "serial", "--max-steps", STEPS])
+    probes = d / "probes.csv"  # a pressure probe on the floor under the column, a height probe
+    probes.write_text("name,quantity,x,y,z\nP1,pressure,0.06,0.03,0.01\nH1,height,0.09,0.03,0.0\n")
+    _sph([path, "--out", d / "serial", "--max-steps", STEPS, "--probes", probes,
+          "--probe-interval", "0.002"])
     return d, path
 
 
@@ -113,9 +116,20 @@ def test_kdtree_weighted_balance():
 def test_mpi_run_equals_serial(case, nranks):
     d, path = case
     out = d / f"mpi{nranks}"
-    _sph([path, "--out", out, "--max-steps", STEPS], n=nranks)
+    _sph([path, "--out", out, "--max-steps", STEPS, "--probes", d / "probes.csv",
+          "--probe-interval", "0.002"], n=nranks)
     err = _compare(_frames(d / "serial"), _frames(out))
     import json
+
+    from solvers.sph.output import read_csv_table
+
+    # probes (sums over ranks) and diagnostics agree to round-off of the sums
+    for name, cols in (("probes.csv", ("P1", "H1")), ("diagnostics.csv", ("kinetic_energy",
+                                                                         "fluid_mass", "n_fluid"))):
+        a, b = read_csv_table(d / "serial" / name), read_csv_table(out / name)
+        assert np.array_equal(a["time"], b["time"])
+        for c in cols:
+            np.testing.assert_allclose(b[c], a[c], rtol=1e-9, atol=1e-9, err_msg=f"{name} {c}")
 
     info = json.loads((out / "run_info.json").read_text())
     assert info["domain"]["ranks"] == nranks

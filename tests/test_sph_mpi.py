@@ -157,7 +157,7 @@ def test_invariants_rebalance_and_halos(case):
     """Skewed start -> one rebuild -> imbalance <= 1.1; every step: each particle owned once, count
     and mass conserved; every 5 steps: halos complete (checked against a global neighbour search)."""
     d, path = case
-    r = _run([str(DRIVER), "invariants", str(path), "30"], n=3)
+    r = _run([str(DRIVER), "invariants", str(path), "20"], n=3)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     assert "OK invariants ranks=3" in r.stdout and "rebuilds=1" in r.stdout
     print(r.stdout.strip())

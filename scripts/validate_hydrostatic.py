@@ -94,7 +94,7 @@ def main(argv=None) -> int:
     ap.add_argument("--depth", type=float, default=0.1, help="H (m)")
     ap.add_argument("--width", type=float, default=0.2, help="tank width (m)")
     ap.add_argument("--resolution", type=int, default=20, help="H / dx")
-    ap.add_argument("--end-time", type=float, default=4.0)
+    ap.add_argument("--end-time", type=float, default=8.0)
     ap.add_argument("--variant", action="append", choices=sorted(VARIANTS), default=None)
     ap.add_argument("--threads", type=int, default=None)
     ap.add_argument("--log", default=None)

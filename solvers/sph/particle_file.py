@@ -21,6 +21,11 @@ particle at a wall sees a full kernel support of boundary), ``domain_min`` / ``d
 (m, 3 values each: particles that leave this box are removed and counted) and ``gravity``
 (m s-2, 3 values, default (0, 0, -9.81)). Anything else (``history``, case name) is provenance.
 
+Optional attributes written by the validation geometries (:mod:`solvers.sph.cases`) and read only by
+the validation scripts, never by the solver: ``case`` (name), ``interior_min`` / ``interior_max`` (m,
+the tank's inner faces), ``obstacle_min`` / ``obstacle_max`` (m, a solid box; NaN if none),
+``fluid_height`` (m, initial water depth H), ``x_front`` (m, SPHERIC Test 2: the column's front).
+
 A user or a test can build such a file by hand for any geometry with :func:`write_particle_file`.
 """
 

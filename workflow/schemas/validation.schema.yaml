@@ -22,7 +22,7 @@ properties:
           depth: {type: number, exclusiveMinimum: 0, default: 0.1, description: "water depth H (m)"}
           width: {type: number, exclusiveMinimum: 0, default: 0.2, description: "tank width (m)"}
           resolution: {type: integer, minimum: 4, default: 20, description: "H / dx (particle layers)"}
-          end_time: {type: number, exclusiveMinimum: 0, default: 4.0, description: "simulated time (s)"}
+          end_time: {type: number, exclusiveMinimum: 0, default: 8.0, description: "simulated time (s); the square lattice rearranges during the first ~3 s"}
       dambreak:
         type: object
         additionalProperties: false

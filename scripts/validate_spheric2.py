@@ -13,6 +13,10 @@ wets first (0.22 s) and its "H3" last (0.92 s), but the gauge 0.536 m ahead of t
 first and the one 1.528 m ahead, in the box's wake, last; AQUAgpusph's plot_h.py reads the columns in
 the same swapped order. We compare H1 (x = -1.528) with the column "H3_m" and H3 with "H1_m".
 
+Water heights are the solver's ``height`` probes (fluid volume fraction integrated along the
+vertical: reads thin films) and, as ``H*_surface``, its ``surface`` probes (highest point where the
+kernel is half water), see solvers/sph/probes.py.
+
 Pressure probes P1..P4 (z = 0.021, 0.061, 0.101, 0.141 m) sit on the box face that meets the water;
 the solver interpolates the fluid pressure (Shepard) at dx/2 in front of the outermost layer of box
 particles (where the first fluid layer is), see solvers/sph/probes.py.
@@ -73,6 +77,7 @@ def build(out: Path, dx: float, hdx: float) -> tuple[Path, Path, dict]:
     rows = ["name,quantity,x,y,z"]
     for g, xa in s["gauges_x_aq"].items():
         rows.append(f"{g},height,{x_front + xa!r},{yc!r},0.0")
+        rows.append(f"{g}_surface,surface,{x_front + xa!r},{yc!r},0.0")
     for p, z in s["sensors_z"].items():
         rows.append(f"{p},pressure,{face + 0.5 * dx!r},{yc!r},{z!r}")
     probes = out / "probes_in.csv"
@@ -108,7 +113,10 @@ def compare(run_dir: Path, t_max: float = 2.0) -> dict:
     te = exp["t_s"]
     sel = te <= min(t_max, sim["time"].max())
     out = {}
-    for name, col in EXP_COLUMN.items():
+    columns = dict(EXP_COLUMN)
+    columns.update({f"{g}_surface": EXP_COLUMN[g] for g in ("H1", "H2", "H3", "H4")
+                    if f"{g}_surface" in sim})
+    for name, col in columns.items():
         ys = np.interp(te[sel], sim["time"], sim[name])
         ye = exp[col][sel]
         rms = float(np.sqrt(np.mean((ys - ye) ** 2)))

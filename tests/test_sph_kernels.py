@@ -138,3 +138,19 @@ def test_estimate_c0_from_fall_height_and_velocity():
               "vz": np.array([0, 4.0, 0]), "z": np.array([2.0, 1.0, 0.0])}
     # max speed^2 = 16 + 2 g 2 m
     assert estimate_c0(arrays) == pytest.approx(10 * math.sqrt(16 + 2 * 9.81 * 2.0))
+
+
+def test_height_probe_reads_thin_films(tmp_path):
+    """The column-integrated height reads a layer of one or three particles as dx or 3 dx (lattice
+    sums of the cubic spline are exact to ~1 %), where the phi = 0.5 surface misses the film."""
+    from solvers.sph import cases
+    from solvers.sph.probes import Probes
+
+    csv = tmp_path / "g.csv"
+    csv.write_text("name,quantity,x,y,z\nd,height,0.1,0,0\ns,surface,0.1,0,0\n")
+    for layers in (1, 3):
+        arrays, attrs = cases.hydrostatic_tank_2d(width=0.2, depth=layers * 0.005, dx=0.005)
+        sim = Simulation(ParticleState.from_arrays(arrays), attrs, SPHParams())
+        vals = Probes.from_csv(csv).sample(sim)
+        assert vals["d"] == pytest.approx(layers * 0.005, rel=0.03)
+    assert vals["s"] == pytest.approx(0.015, abs=0.005)

@@ -62,10 +62,12 @@ def test_hydrostatic_tank_2d_settles_to_rho_g_depth(tmp_path):
     # the pressure probe (Shepard interpolation) reads the same hydrostatic pressure mid-depth
     # and the height probe finds the surface within half a particle spacing
     csv = tmp_path / "probes.csv"
-    csv.write_text("name,quantity,x,y,z\np,pressure,0.05,0,0.05\nd,height,0.05,0,0.0\n")
+    csv.write_text("name,quantity,x,y,z\np,pressure,0.05,0,0.05\nd,height,0.05,0,0.0\n"
+                   "s,surface,0.05,0,0.0\n")
     vals = Probes.from_csv(csv).sample(sim)
     assert vals["p"] == pytest.approx(1000.0 * G * (H - 0.05), rel=0.05)
     assert vals["d"] == pytest.approx(H, abs=0.5 * dx)
+    assert vals["s"] == pytest.approx(H, abs=0.5 * dx)
 
 
 def test_dam_break_2d_surge_front_against_experiments():

@@ -4,9 +4,12 @@ Probe file: CSV with a header ``name,quantity,x,y,z`` (m); ``quantity`` is
 
 ``pressure``  Shepard interpolation of the fluid pressure at (x, y, z):
               p = sum_b p_b W_b V_b / sum_b W_b V_b over fluid particles within 2h (0 when dry);
-``height``    water depth above z at (x, y): the highest point of the vertical line where the kernel
-              fluid volume fraction phi = sum_b V_b W_b reaches 0.5 (the free surface, where half the
-              kernel support is water), minus z; 0 when dry. A film thinner than about h reads 0.
+``height``    water depth above z at (x, y): the kernel fluid volume fraction phi = sum_b V_b W_b
+              integrated along the vertical line from z - 2h up (so a particle just above the floor
+              counts whole): exactly the thickness of a horizontally uniform layer, films thinner
+              than h included; 0 when dry. Spray above the gauge counts with its volume.
+``surface``   the free-surface elevation above z: the highest point of the line where phi reaches
+              0.5 (half the kernel support is water), minus z; 0 when dry or thinner than ~h.
 
 The sums are per rank and additive, so a decomposed run adds them before dividing.
 """
@@ -40,9 +43,9 @@ class Probes:
             raise ValueError(f"{path}: needs a header with columns {sorted(need)}")
         names, qty, xyz = [], [], []
         for i, r in enumerate(rows, start=2):
-            if r["quantity"] not in ("pressure", "height"):
-                raise ValueError(f"{path}: line {i}: quantity {r['quantity']!r} must be pressure or "
-                                 "height")
+            if r["quantity"] not in ("pressure", "height", "surface"):
+                raise ValueError(f"{path}: line {i}: quantity {r['quantity']!r} must be pressure, "
+                                 "height or surface")
             try:
                 xyz.append([float(r["x"]), float(r["y"]), float(r["z"])])
             except ValueError:
@@ -66,17 +69,22 @@ class Probes:
             num, den = tot[: len(pres_i)], tot[len(pres_i):]
             for k, i in enumerate(pres_i):
                 out[self.names[i]] = float(num[k] / den[k]) if den[k] > 0 else 0.0
-        h_i = [i for i, q in enumerate(self.quantity) if q == "height"]
+        h_i = [i for i, q in enumerate(self.quantity) if q in ("height", "surface")]
         if h_i:
             pts = self.xyz[h_i]
             top = float(sim.box_hi[2])
             dz = 0.25 * sim.dx
-            zs = np.arange(pts[:, 2].min(), top + dz, dz)
+            zs = np.arange(pts[:, 2].min() - 2.0 * sim.h, top + dz, dz)
             phi = K.probe_column_sums(pts[:, 0].copy(), pts[:, 1].copy(), zs, s.x, s.y, s.z, s.rho,
                                       s.mass, s.kind, s.halo, sim.h, sim.sigma)
             phi = sim.domain.allreduce(phi.ravel(), "sum").reshape(phi.shape)
             for k, i in enumerate(h_i):
-                out[self.names[i]] = surface_height(zs, phi[k], pts[k, 2])
+                z0 = pts[k, 2]
+                if self.quantity[i] == "surface":
+                    out[self.names[i]] = surface_height(zs, phi[k], z0)
+                else:
+                    sel = zs >= z0 - 2.0 * sim.h
+                    out[self.names[i]] = float(np.trapezoid(phi[k][sel], zs[sel]))
         return {n: out[n] for n in self.names}
 
 

@@ -70,7 +70,7 @@ def run(sim, out_dir, opts: RunOptions, probes=None, restart: dict | None = None
     ptab = None
     if probes is not None:
         ptab = table(out / "probes.csv", ["time"] + probes.names, restart_time=t_restart,
-                     header_note="probe values: pressure [Pa], height [m]")
+                     header_note="probe values: pressure [Pa], height and surface [m]")
     info = {"version": __version__, "source": sim.source, "out": str(out), "history": history,
             "params": sim.params.to_dict(), "c0": sim.c0, "dim": sim.dim, "dx": sim.dx, "h": sim.h,
             "run_options": {k: getattr(opts, k) for k in opts.__dataclass_fields__},

@@ -200,7 +200,8 @@ class FrameWriter:
 
 def _gather(sim, arrays: dict):
     """``arrays`` of every rank concatenated on the root (None on other ranks); serial: as given."""
-    gather = getattr(sim.domain, "gather", None)
+    # a serial run (or a writer driven without a Simulation) has no domain to gather over
+    gather = getattr(getattr(sim, "domain", None), "gather", None)
     return arrays if gather is None else gather(arrays)
 
 
@@ -275,7 +276,7 @@ def save_checkpoint(path, sim, extra: dict) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     d = sim.checkpoint_dict()
-    if getattr(sim.domain, "size", 1) > 1:
+    if getattr(getattr(sim, "domain", None), "size", 1) > 1:
         # one file from the own particles of every rank: restarts on any rank count
         own = d["state_halo"] == 0
         g = _gather(sim, {k: v[own] for k, v in d.items() if k.startswith("state_")})

@@ -14,8 +14,8 @@ properties:
       frame_interval: {type: number, exclusiveMinimum: 0, default: 1.0, description: "simulated seconds between output frames"}
       xsph_eps: {type: number, minimum: 0, maximum: 1, default: 0.5, description: "XSPH coefficient epsilon (Monaghan 1989)"}
       nu: {type: number, minimum: 0, default: 1.0e-6, description: "kinematic viscosity (m^2/s) of the Lo & Shao (2002) term; Table 3.1"}
-      alpha: {type: number, minimum: 0, default: 0.0, description: "Monaghan artificial viscosity; 0 = off, as in the study"}
-      density_diffusion: {enum: [none, molteni, fourtakas], default: none, description: "delta-SPH density diffusion (stabilisation beyond the study); none = as in the study"}
+      alpha: {type: number, minimum: 0, default: 0.02, description: "Monaghan artificial viscosity (beyond the study; the solver's validated default); 0 = off, as in the study"}
+      density_diffusion: {enum: [none, molteni, fourtakas], default: fourtakas, description: "delta-SPH density diffusion (beyond the study: Fourtakas et al. 2019, the solver's validated default); none = the study's scheme"}
       delta: {type: number, minimum: 0, default: 0.1, description: "density diffusion coefficient"}
       checkpoint_minutes: {type: number, exclusiveMinimum: 0, default: 10.0, description: "wall-clock minutes between checkpoints (for --restart)"}
       threads: {type: integer, minimum: 1, default: 2, description: "numba threads per MPI rank"}

@@ -121,13 +121,14 @@ def main(argv=None) -> int:
         run_dir = out / v
         t0 = time.monotonic()
         run_cli(part, run_dir, t_end, ["--frame-interval", repr(t_end / 150), "--no-vtk",
-                                       *VARIANTS[v]], a.threads)
+                                       *VARIANTS[v]], a.threads, allow_failure=v != "default")
         fr = front_history(run_dir, L, attrs)
         fronts[v] = fr
         np.savetxt(out / f"front_{v}.csv", np.column_stack([fr["t"], fr["T"], fr["Z_over_L"]]),
                    delimiter=",", header="t_s,T,Z_over_L", comments="")
         info = json.loads((run_dir / "run_info.json").read_text())
-        result["variants"][v] = {"solver_args": VARIANTS[v], "errors": front_errors(fr["T"], fr["Z_over_L"]),
+        result["variants"][v] = {"solver_args": VARIANTS[v], "status": info["status"],
+                                 "errors": front_errors(fr["T"], fr["Z_over_L"]),
                                  "max_wall_crossings": int(fr["crossings"].max()),
                                  "removed": info["removed"], "mass_balance_rel": info["mass_balance_rel"],
                                  "wall_s": time.monotonic() - t0, "steps": info["steps"]}

@@ -48,13 +48,15 @@ def evaluate(run_dir: Path, attrs: dict) -> dict:
     cross = max(cases.count_wall_crossings(ds.x.values[k], ds.y.values[k], ds.z.values[k], attrs)
                 for k in range(ds.sizes["time"]))
     info = json.loads((run_dir / "run_info.json").read_text())
-    return {"t_end": float(ds.time.values[-1]), "p_rel_err_max": float(rel.max()),
+    return {"status": info["status"], "t_end": float(ds.time.values[-1]),
+            "p_rel_err_max": float(rel.max()),
             "p_rel_err_mean": float(rel.mean()),
             "max_speed_over_sqrt_gH": float(diag["max_speed"][-1] / np.sqrt(G * H)),
             "peak_speed_over_sqrt_gH": float(diag["max_speed"].max() / np.sqrt(G * H)),
             "max_wall_crossings": int(cross), "removed": info["removed"],
             "mass_balance_rel": info["mass_balance_rel"], "steps": info["steps"],
-            "passes": bool(rel.max() < 0.05 and diag["max_speed"][-1] < 0.01 * np.sqrt(G * H))}
+            "passes": bool(info["status"] == "completed" and rel.max() < 0.05
+                           and diag["max_speed"][-1] < 0.01 * np.sqrt(G * H))}
 
 
 def plot(out: Path, runs: dict, attrs: dict, metrics: dict) -> None:
@@ -82,7 +84,7 @@ def plot(out: Path, runs: dict, attrs: dict, metrics: dict) -> None:
     a2.set_ylabel("max speed / sqrt(gH)")
     a2.legend(fontsize=8)
     a2.grid(alpha=0.3)
-    fig.suptitle(f"2D hydrostatic tank, H = {H:g} m, dx = {attrs['dx']:g} m (last frame)")
+    fig.suptitle(f"2D hydrostatic tank, H = {H:g} m, dx = {attrs['dx']:g} m (last frame of each run)")
     fig.tight_layout()
     fig.savefig(out / "hydrostatic.png", dpi=120)
     plt.close(fig)
@@ -110,17 +112,24 @@ def main(argv=None) -> int:
         t0 = time.monotonic()
         runs[v] = out / v
         run_cli(part, runs[v], a.end_time, ["--frame-interval", repr(a.end_time / 20), "--no-vtk",
-                                            *VARIANTS[v]], a.threads)
+                                            *VARIANTS[v]], a.threads, allow_failure=v != "default")
         metrics[v] = evaluate(runs[v], attrs) | {"solver_args": VARIANTS[v],
                                                   "wall_s": time.monotonic() - t0}
-        log.info("%s: pressure error max %.2f%% (mean %.2f%%), max speed %.3g sqrt(gH), %s", v,
-                 100 * metrics[v]["p_rel_err_max"], 100 * metrics[v]["p_rel_err_mean"],
-                 metrics[v]["max_speed_over_sqrt_gH"], "passes" if metrics[v]["passes"] else "fails")
+        log.info("%s: at t=%.4g s pressure error max %.2f%% (mean %.2f%%), max speed %.3g sqrt(gH), "
+                 "%s (%s)", v, metrics[v]["t_end"], 100 * metrics[v]["p_rel_err_max"],
+                 100 * metrics[v]["p_rel_err_mean"], metrics[v]["max_speed_over_sqrt_gH"],
+                 "passes" if metrics[v]["passes"] else "fails", metrics[v]["status"][:200])
+    head = {"case": "hydrostatic_tank_2d", "depth": a.depth, "width": a.width, "dx": dx,
+            "end_time": a.end_time, "particles": int(arrays["kind"].size)}
+    old = out / "metrics.json"
+    if old.exists():  # keep the other variants of the same case (a run of one variant only)
+        prev = json.loads(old.read_text())
+        if {k: prev.get(k) for k in head} == head:
+            for v, m in prev["variants"].items():
+                if v not in metrics and (out / v / "run_info.json").exists():
+                    metrics[v], runs[v] = m, out / v
     plot(out, runs, attrs, metrics)
-    (out / "metrics.json").write_text(json.dumps({"case": "hydrostatic_tank_2d", "depth": a.depth,
-                                                  "width": a.width, "dx": dx,
-                                                  "particles": int(arrays["kind"].size),
-                                                  "variants": metrics}, indent=1))
+    old.write_text(json.dumps(head | {"variants": metrics}, indent=1))
     return 0
 
 

@@ -89,8 +89,11 @@ def build(out: Path, dx: float, hdx: float) -> tuple[Path, Path, dict]:
 
 
 def run_cli(part: Path, run_dir: Path, end_time: float, solver_args: list[str],
-            threads: int | None) -> None:
-    """Run the solver's command line (the code path of the Snakemake rule) in a subprocess."""
+            threads: int | None, allow_failure: bool = False) -> int:
+    """Run the solver's command line (the code path of the Snakemake rule) in a subprocess.
+
+    ``allow_failure``: a run the solver stops (blow-up) is a result, not an error: its status is in
+    run_info.json and its last frame shows the state at failure."""
     cmd = [sys.executable, "-m", "solvers.sph", "run", str(part), "--out", str(run_dir),
            "--end-time", repr(end_time), "--checkpoint-minutes", "10", "--progress-seconds", "20",
            *solver_args]
@@ -98,13 +101,17 @@ def run_cli(part: Path, run_dir: Path, end_time: float, solver_args: list[str],
         cmd += ["--threads", str(threads)]
     log.info("running: %s", " ".join(cmd))
     env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    subprocess.run(cmd, check=True, cwd=ROOT, env=env)
+    rc = subprocess.run(cmd, check=not allow_failure, cwd=ROOT, env=env).returncode
+    if rc:
+        log.warning("the solver stopped this run (exit %d); see %s/run.log", rc, run_dir)
+    return rc
 
 
 def run_solver(part: Path, probes: Path, run_dir: Path, end_time: float, solver_args: list[str],
-               threads: int | None) -> None:
-    run_cli(part, run_dir, end_time, ["--probes", str(probes), "--probe-interval", "0.001",
-                                      "--frame-interval", "0.05", *solver_args], threads)
+               threads: int | None, allow_failure: bool = False) -> int:
+    return run_cli(part, run_dir, end_time, ["--probes", str(probes), "--probe-interval", "0.001",
+                                             "--frame-interval", "0.05", *solver_args], threads,
+                   allow_failure)
 
 
 def compare(run_dir: Path, t_max: float = 2.0) -> dict:
@@ -200,7 +207,8 @@ def main(argv=None) -> int:
         run_dir = out / v
         t0 = time.monotonic()
         if not a.skip_run:
-            run_solver(part, probes, run_dir, a.end_time, VARIANTS[v], a.threads)
+            run_solver(part, probes, run_dir, a.end_time, VARIANTS[v], a.threads,
+                       allow_failure=v != "default")
         metrics = compare(run_dir, t_max=t_cmp)
         cons = conservation(run_dir, attrs_case)
         result = {"case": "spheric_test2", "dx": a.dx, "hdx": a.hdx, "variant": v,

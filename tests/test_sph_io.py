@@ -165,3 +165,17 @@ def test_runs_under_mpi4py_module_launcher(small_dam, tmp_path):
                         "--quiet"], cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     assert json.loads((tmp_path / "mpi" / "run_info.json").read_text())["status"] == "completed"
+
+
+def test_a_fresh_run_clears_the_old_frames_and_checkpoints(small_dam, tmp_path):
+    path, _, _ = small_dam
+    out = tmp_path / "reuse"
+    assert main(["run", str(path), "--out", str(out), "--end-time", "0.01", "--frame-interval",
+                 "0.001", "--quiet", "--checkpoint-every", "10"]) == 0
+    n_long = len(list((out / "frames").glob("frame_*.nc")))
+    assert main(["run", str(path), "--out", str(out), "--end-time", "0.002", "--frame-interval",
+                 "0.001", "--quiet"]) == 0
+    ds = open_frames(out)
+    assert ds.sizes["time"] < n_long and float(ds.time.values[-1]) < 0.003
+    assert (out / "fluid.pvd").read_text().count("<DataSet") == ds.sizes["time"]
+    assert len(list((out / "checkpoints").glob("ckpt_*.npz"))) == 1

@@ -85,6 +85,10 @@ def run(sim, out_dir, opts: RunOptions, probes=None, restart: dict | None = None
         frame_index = 0
         next_frame = opts.frame_interval if opts.frame_interval else math.inf
         next_probe = 0.0
+        if root:  # a fresh run into a used folder: the old frames and checkpoints are stale
+            frames.restart_at(0)
+            for f in (out / "checkpoints").glob("ckpt_*.npz"):
+                f.unlink()
         frames.write_boundary(sim)
     m_initial = restart["fluid_mass_initial"] if restart else sim.diagnostics()["fluid_mass"]
     last_ckpt_step = sim.step_count

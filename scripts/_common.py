@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import glob
 import logging
+import os
 import sys
 from pathlib import Path
+
+from ccd.errors import CCDError
 
 from ccd.provenance import history_line
 
@@ -36,3 +40,20 @@ def snakemake_history(smk) -> str:
 def snakemake_log(smk):
     """The job's first log file, or None."""
     return smk.log[0] if len(smk.log) else None
+
+
+def expand_source_path(path: str) -> tuple[list[str], bool]:
+    """A config source ``path`` as files: a folder's files, a glob's matches, or the file itself.
+
+    Returns (sorted files, whether the path named one file explicitly). The Snakefile's rule inputs
+    and the scripts' readers both use this, so a rule reads exactly the files it depends on.
+    """
+    if os.path.isdir(path):
+        found, explicit = sorted(f for f in glob.glob(os.path.join(path, "*")) if os.path.isfile(f)), False
+    elif any(ch in path for ch in "*?["):
+        found, explicit = sorted(glob.glob(path)), False
+    else:
+        found, explicit = [path], True
+    if not found:
+        raise CCDError(path, "no input files found", fix="check the source path in the config")
+    return found, explicit

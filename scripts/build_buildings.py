@@ -32,7 +32,6 @@ Command line (beside the Snakemake rule)::
 
 
 import argparse
-import glob
 import logging
 import os
 import sys
@@ -48,6 +47,7 @@ from ccd.crs import resolve_crs, transformer
 from ccd.errors import CCDError
 from ccd.layers import BUILDING_FIELDS
 from ccd.shape import BuildingLayer, write_buildings
+from scripts._common import expand_source_path
 from scripts.building_readers import Footprints, primary_files, read_footprints, reader_for
 
 log = logging.getLogger("build_buildings")
@@ -69,19 +69,8 @@ def buildings_config(**section) -> dict:
 # --------------------------------------------------------------------------- 1. reading
 
 def expand_source(path: str) -> list[str]:
-    """A source path as files: a folder's files, a glob's matches or the file (sorted).
-
-    The same rule as ``source_files`` in the Snakefile, so the rule's inputs are what is read.
-    """
-    if os.path.isdir(path):
-        found = sorted(f for f in glob.glob(os.path.join(path, "*")) if os.path.isfile(f))
-    elif any(ch in path for ch in "*?["):
-        found = sorted(glob.glob(path))
-    else:
-        found = [path]
-    if not found:
-        raise CCDError(path, "no input files found", fix="check the source path in the config")
-    return found
+    """A source path as files (see :func:`scripts._common.expand_source_path`)."""
+    return expand_source_path(path)[0]
 
 
 def read_sources(sources: list[dict]) -> list[Footprints]:

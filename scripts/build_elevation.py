@@ -22,10 +22,8 @@ Steps, each a function the tests import:
 """
 
 
-import glob
 import json
 import logging
-import os
 import time
 from pathlib import Path
 
@@ -36,6 +34,7 @@ from scipy.spatial import cKDTree
 from ccd.crs import resolve_crs, transformer
 from ccd.errors import CCDError
 from ccd.grid import GridSpec, write_grid
+from scripts._common import expand_source_path
 from scripts.dem_readers import DemRaster, read_dem, readers
 
 log = logging.getLogger("build_elevation")
@@ -69,12 +68,10 @@ def expand_sources(sources: list[dict]) -> list[tuple[Path, dict]]:
     out = []
     for src in sources:
         p = src["path"]
-        if os.path.isdir(p):
-            found, explicit = sorted(f for f in glob.glob(os.path.join(p, "*")) if os.path.isfile(f)), False
-        elif any(ch in p for ch in "*?["):
-            found, explicit = sorted(glob.glob(p)), False
-        else:
-            found, explicit = [p], True
+        try:
+            found, explicit = expand_source_path(p)
+        except CCDError:
+            found, explicit = [], False
         tiles = []
         for f in map(Path, found):
             if explicit or _is_tile_candidate(f, src.get("format")):

@@ -5,19 +5,9 @@ import os
 
 def source_files(sources):
     """Expand the `path` of each source (file, folder or glob) into a sorted list of files."""
-    files = []
-    for src in sources:
-        p = src["path"]
-        if os.path.isdir(p):
-            found = sorted(f for f in glob.glob(os.path.join(p, "*")) if os.path.isfile(f))
-        elif any(ch in p for ch in "*?["):
-            found = sorted(glob.glob(p))
-        else:
-            found = [p]
-        if not found:
-            raise ValueError(f"{p}: no input files found (config source path) -- fix the path")
-        files += found
-    return files
+    from scripts._common import expand_source_path
+
+    return [f for src in sources for f in expand_source_path(src["path"])[0]]
 
 
 def sph_options(cfg):

@@ -24,6 +24,7 @@ from __future__ import annotations
 import logging
 import math
 
+import numba
 import numpy as np
 
 from . import kernels as K
@@ -33,6 +34,7 @@ from .state import ParticleState, Workspace
 
 log = logging.getLogger("solvers.sph")
 PARALLEL_MIN = 20000  # particles from which threads pay off
+PARALLEL_CHUNK = 8  # blocks of 64 particles per dynamic chunk of the rate loop
 
 
 class SPHError(ValueError):
@@ -176,11 +178,15 @@ class Simulation:
         K.tait_pr2(s.rho, self.rho0, self.b_coef, p.gamma, ws.pr2)
         ncx, ncy, ncz = self.grid
         g = self.gravity
+        # dynamic chunks of 8 blocks (512 particles): a thread that the OS preempts, or that got
+        # the expensive fluid blocks, no longer holds the others up at the end of the loop
+        prev = numba.set_parallel_chunksize(PARALLEL_CHUNK)
         K.compute_rates(s.x, s.y, s.z, s.vx, s.vy, s.vz, s.rho, ws.pr2, s.mass, s.kind, s.halo,
                         ws.cell, self._cell_start, self._fluid_before, ncx, ncy, ncz, p.reach,
                         self.h, self.sigma, p.nu, p.xsph_eps, p.alpha, self.c0, self.dd_mode,
                         p.delta, self.rho0, g[0], g[1], g[2],
                         ws.ax, ws.ay, ws.az, ws.drho, ws.xsx, ws.xsy, ws.xsz)
+        numba.set_parallel_chunksize(prev)
 
     def dt_limits(self) -> dict:
         """The three time-step limits (s) at the current rates (global over ranks)."""

@@ -37,11 +37,12 @@ tsunami:
   initial_velocity: [0.0, -5.0, 0.0]
   side_walls: [north, west, east]   # the flow leaves only through the open southern edge
 
-# The SPH run: 5 s of the surge hitting the northern houses, so that the whole default scenario runs
-# in about 15 minutes on 2 cores (config/scenarios/merewether_full.yaml: 1 m particles, 50 s).
+# The SPH run: 10 s of the surge running through the first rows of houses; the whole default scenario
+# runs in about 7 minutes on 2 idle cores, 3 of them for each SPH case (173,084 particles, ~3,100
+# steps; config/scenarios/merewether_full.yaml: 1 m particles, 50 s).
 sph:
-  end_time: 5.0
-  frame_interval: 0.25
+  end_time: 10.0
+  frame_interval: 0.5
 
 # Products back into CCD: time series at the five observation points of the Merewether data set
 # (data/merewether/ObservationPoints.csv, IDs 0-4; stages observed in the 2007 flood).

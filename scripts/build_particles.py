@@ -38,8 +38,9 @@ building or under the ground) up to the water surface ``eta_c`` (``water.level``
 ``water.height``). Their mass is ``rho0 s^3`` (each stands for one lattice cell at the reference
 density, the convention of DualSPHysics), their density hydrostatic,
 ``rho = rho0 (1 + rho0 g (eta_c - z) / B)^(1/7)`` with ``B = c0^2 rho0 / 7`` (Tait, gamma = 7), and
-their velocity ``tsunami.initial_velocity``. ``c0 = 10 max(|v0|, sqrt(2 g D))`` with ``D`` the
-deepest water column, unless configured. Boundary particles have ``rho0``, mass ``rho0 s^3``, v = 0.
+their velocity ``tsunami.initial_velocity``. ``c0`` is 10 x the largest speed the water can reach,
+``sqrt(|v0|^2 + 2 g F)`` with ``F`` the fall from the highest fluid particle to the lowest particle
+(:func:`solvers.sph.params.estimate_c0`, the solver's own check), unless configured. Boundary particles have ``rho0``, mass ``rho0 s^3``, v = 0.
 
 Trimming (``tsunami.trim``). With rule ``head`` boundary particles above the head level
 ``z_head = max(eta) + head_factor (D + |v0|^2 / 2g)`` are left out: no water gets there (the
@@ -64,6 +65,7 @@ from ccd.errors import CCDError
 from ccd.grid import GridSpec, read_grid
 from ccd.provenance import history_line
 from scripts.rasterise_buildings import rasterise_polygons
+from solvers.sph.params import estimate_c0
 from solvers.sph.particle_file import BOUNDARY, FLUID, boundary_layers_needed, write_particle_file
 
 log = logging.getLogger("build_particles")
@@ -396,14 +398,21 @@ def generate_particles(spec: GridSpec, elevation, building_height, st: Settings,
     boff = (np.cumsum(nb_col.ravel()) - nb_col.ravel()).reshape(nb_col.shape)
     _fill_boundary(xs, ys, s, kmin, kmax, Gp, M, side, boff, arrays["x"], arrays["y"], arrays["z"], part)
     foff = nb + (np.cumsum(nf_col.ravel()) - nf_col.ravel()).reshape(nf_col.shape)
-    coef = 7.0 * st.gravity / c0 ** 2
-    _fill_fluid(lat.x, lat.y, s, k0, np.where(wet, k1, k0 - 1), eta, foff, coef, st.rho0,
+    k_top = np.where(wet, k1, k0 - 1)
+    _fill_fluid(lat.x, lat.y, s, k0, k_top, eta, foff, 7.0 * st.gravity / c0 ** 2, st.rho0,
                 arrays["x"], arrays["y"], arrays["z"], arrays["rho"])
     arrays["rho"][:nb] = st.rho0
     arrays["mass"][:] = st.rho0 * s ** 3
     for a, v in zip(("vx", "vy", "vz"), v0):
         arrays[a][nb:] = v
     arrays["kind"] = np.concatenate([np.full(nb, BOUNDARY, np.int8), np.full(nf, FLUID, np.int8)])
+    if not st.c0:
+        # the solver's bound (energy: |v0|^2 + 2 g x the fall from the highest fluid particle to the
+        # lowest particle), so that water running downhill stays below Mach 0.1; the fluid
+        # densities are filled again with it
+        c0 = max(c0, estimate_c0(arrays, (0.0, 0.0, -st.gravity)))
+        _fill_fluid(lat.x, lat.y, s, k0, k_top, eta, foff, 7.0 * st.gravity / c0 ** 2, st.rho0,
+                    arrays["x"], arrays["y"], arrays["z"], arrays["rho"])
     arrays["part"] = part
 
     counts = {("fluid", "all"): nf}

@@ -2,6 +2,11 @@
 
 Modes:
 ``case OUT.nc``               write the small 3D dam break with an obstacle (serial helper)
+``outflow OUT.nc``            the same column moving downstream at 1 m/s onto a floor that ends
+                              (with the domain box) at x = 0.13 m: fluid leaves the box and is
+                              removed on whichever rank holds it (serial helper)
+``sparse OUT.nc``             3 fluid particles falling freely, no boundary: on 4 ranks at least one
+                              rank owns nothing (serial helper)
 ``invariants FILE STEPS``     deliberately unbalanced start (rebalance expected), then STEPS steps
                               checking after every step: every particle owned exactly once, count
                               and total mass conserved; every few steps: halos complete (every
@@ -28,6 +33,41 @@ def build_case(path):
 
     arr, at = tank_case(3, ((0, 0, 0), (0.3, 0.06, 0.12)), ((0, 0, 0), (0.12, 0.06, 0.1)), 0.01,
                         obstacle=((0.16, 0.02, 0.0), (0.19, 0.04, 0.04)), case="dam3d_obstacle")
+    write_particle_file(path, arr, at)
+    return arr
+
+
+def build_outflow_case(path):
+    """Column of :func:`build_case` at 1 m/s towards +x; floor, walls and domain box cut at
+    x = 0.13 m (no downstream wall, no obstacle): within 200 steps (0.03 s) about 3 lattice
+    columns of water leave the box."""
+    from solvers.sph.cases import tank_case
+    from solvers.sph.particle_file import write_particle_file
+
+    arr, at = tank_case(3, ((0, 0, 0), (0.3, 0.06, 0.12)), ((0, 0, 0), (0.12, 0.06, 0.1)), 0.01,
+                        case="dam3d_outflow")
+    cut = 0.13
+    keep = arr["x"] < cut
+    arr = {k: v[keep] for k, v in arr.items()}
+    arr["vx"] = np.where(arr["kind"] == 0, 1.0, 0.0)
+    at["domain_max"] = [cut, *at["domain_max"][1:]]
+    at["c0"] = max(at["c0"], 10 * 2.0)  # 10 x the largest expected speed (1 m/s + collapse)
+    write_particle_file(path, arr, at)
+    return arr
+
+
+def build_sparse_case(path):
+    """Three fluid particles 0.5 m apart (no neighbours) falling in a large box, no boundary."""
+    from solvers.sph.particle_file import write_particle_file
+
+    n = 3
+    arr = {"x": np.array([0.25, 0.75, 1.25]), "y": np.full(n, 0.5), "z": np.full(n, 1.0),
+           "vx": np.zeros(n), "vy": np.zeros(n), "vz": np.zeros(n), "rho": np.full(n, 1000.0),
+           "mass": np.full(n, 1000.0 * 0.01 ** 3), "kind": np.zeros(n, np.int8)}
+    # c0 low enough for a fixed dt of 1 ms (cfl 0.25 h / c0 = 1.6 ms): no pairs, no pressure
+    at = {"dx": 0.01, "h": 0.013, "rho0": 1000.0, "c0": 2.0, "dim": 3,
+          "boundary_method": "dynamic", "boundary_layers": 3, "domain_min": [0.0, 0.0, 0.0],
+          "domain_max": [1.5, 1.0, 1.2], "gravity": [0.0, 0.0, -9.81], "case": "sparse"}
     write_particle_file(path, arr, at)
     return arr
 
@@ -151,6 +191,10 @@ if __name__ == "__main__":
     mode = sys.argv[1]
     if mode == "case":
         build_case(sys.argv[2])
+    elif mode == "outflow":
+        build_outflow_case(sys.argv[2])
+    elif mode == "sparse":
+        build_sparse_case(sys.argv[2])
     elif mode == "invariants":
         invariants(sys.argv[2], int(sys.argv[3]))
     elif mode == "edge":

@@ -134,9 +134,13 @@ def test_hydrostatic_density_and_speed_of_sound():
                   input_region={"side": "west", "width": 5.0})
     a, at, c, _ = generate_particles(spec, e, np.zeros_like(e), st)
     g, rho0 = 9.81, 1000.0
-    c0 = 10 * max(5.0, math.sqrt(2 * g * 12.0))
-    assert at["c0"] == pytest.approx(c0)
     f = a["kind"] == 0
+    # 10 x the fastest the water can get: 5 m/s plus the fall from the top fluid particle to the
+    # lowest (boundary) particle, at least the 12 m column below its surface
+    fall = a["z"][f].max() - a["z"].min()
+    assert fall >= 12.0 - 1.0
+    c0 = 10 * math.sqrt(5.0 ** 2 + 2 * g * fall)
+    assert at["c0"] == pytest.approx(c0, rel=1e-12)
     # Tait's equation of state inverted at the hydrostatic pressure p = rho0 g (12 - z):
     # p = c0^2 rho0 / 7 ((rho / rho0)^7 - 1).
     p = rho0 * g * (12.0 - a["z"][f])

@@ -199,3 +199,60 @@ def test_blowup_on_some_ranks_stops_all_with_the_message(case, tmp_path):
     with xr.open_dataset(frames[-1]) as ds:
         assert ds.sizes["particle"] == 720
         assert float(ds.time) > 0
+
+
+@needs_mpi
+@pytest.mark.timeout(300)
+def test_outflow_under_mpi_equals_serial(tmp_path):
+    """Fluid leaving the domain box is removed by the rank that holds it: the same particles leave
+    at the same steps as in the serial run, the survivors agree to 1e-9 m, and the mass balance
+    (fluid + removed = initial) closes on 2 ranks as on 1."""
+    import json
+
+    from solvers.sph.output import read_csv_table
+
+    path = tmp_path / "outflow.nc"
+    r = _run([str(DRIVER), "outflow", str(path)])
+    assert r.returncode == 0, r.stderr
+    args = [path, "--max-steps", 200, "--diag-every", 10, "--frame-interval", "0.005"]
+    _sph([*args, "--out", tmp_path / "serial"])
+    _sph([*args, "--out", tmp_path / "mpi2"], n=2)
+    a, b = _frames(tmp_path / "serial"), _frames(tmp_path / "mpi2")
+    _compare(a, b)
+    # removed particles are NaN in the later frames, in the same places
+    assert np.array_equal(np.isnan(a.x.values), np.isnan(b.x.values))
+    ia = json.loads((tmp_path / "serial" / "run_info.json").read_text())
+    ib = json.loads((tmp_path / "mpi2" / "run_info.json").read_text())
+    assert ia["removed"] > 50, "the case must push fluid out of the box"
+    assert ib["removed"] == ia["removed"]
+    assert ib["mass_balance_rel"] == pytest.approx(0.0, abs=1e-12)
+    da, db = read_csv_table(tmp_path / "serial" / "diagnostics.csv"), read_csv_table(
+        tmp_path / "mpi2" / "diagnostics.csv")
+    assert np.array_equal(da["removed"], db["removed"])
+
+
+@needs_mpi
+@pytest.mark.timeout(180)
+def test_ranks_that_own_nothing(tmp_path):
+    """3 fluid particles on 4 ranks: at least one rank owns no particle at all; the run completes
+    and the particles fall freely, z = z0 - g t^2 / 2 (no neighbours, no pressure), as serially."""
+    path = tmp_path / "sparse.nc"
+    r = _run([str(DRIVER), "sparse", str(path)])
+    assert r.returncode == 0, r.stderr
+    args = [path, "--max-steps", 40, "--dt", "1e-3", "--frame-interval", "0.01"]
+    _sph([*args, "--out", tmp_path / "serial"])
+    _sph([*args, "--out", tmp_path / "mpi4"], n=4)
+    a, b = _frames(tmp_path / "serial"), _frames(tmp_path / "mpi4")
+    _compare(a, b, tol=1e-12)
+    import json
+
+    # 3 particles on 4 ranks cannot be balanced (imbalance 4/3 > 1.1): the tree is not rebuilt
+    # every step in vain
+    info = json.loads((tmp_path / "mpi4" / "run_info.json").read_text())
+    assert info["domain"]["imbalance_last"] == pytest.approx(4 / 3)
+    assert info["domain"]["rebuilds"] == 0
+    t = float(b.time[-1])
+    assert t == pytest.approx(0.04, rel=1e-9)
+    # the midpoint predictor-corrector, x^{n+1} = x^n + dt (v^n + dt g / 2), is exact for a constant
+    # acceleration: only round-off of 40 additions (~1e-15 m) separates it from the parabola
+    np.testing.assert_allclose(b.z.values[-1], 1.0 - 0.5 * 9.81 * t * t, rtol=0, atol=1e-12)

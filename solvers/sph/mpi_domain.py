@@ -10,7 +10,9 @@
                       owner (``Alltoallv``), then checks the fluid imbalance max/mean over ranks and
                       rebuilds the tree (:func:`solvers.sph.kdtree.build` with reductions, no
                       gathering of positions) when it exceeds ``rebalance_threshold`` (default 1.1),
-                      migrating again; rebuilds are counted and logged.
+                      migrating again; rebuilds are counted and logged. When a rebuild cannot get
+                      below the threshold (fewer fluid particles than ranks), the next one waits
+                      until the imbalance grows by the threshold factor again.
                       The load is the fluid-particle count (the study's rule); ``boundary_weight``
                       > 0 (``--boundary-weight``) adds that fraction of each own boundary
                       particle, for cases whose boundary particles are unevenly spread.
@@ -106,6 +108,7 @@ class KDTreeDomain:
         self.comm_seconds = 0.0       # wall time inside MPI calls of the hooks
         self.halo_sent = 0            # halo particles sent at the last exchange
         self.imbalance = 1.0
+        self._trigger = self.rebalance_threshold
         self._send_idx = np.zeros(0, np.int64)
         self._send_pid = np.zeros(0, np.int64)
         self._send_counts = np.zeros(self.size, np.int64)
@@ -186,6 +189,7 @@ class KDTreeDomain:
         self.tree = kdtree.build(s.x[f], s.y[f], self.size, weights=w)
         s.keep(self.tree.owner(s.x, s.y) == self.rank)
         self._log_balance("initial decomposition")
+        self._set_trigger()
 
     def _weights(self, s):
         """(selection, weights) of the particles the tree balances; weights None = count."""
@@ -221,7 +225,7 @@ class KDTreeDomain:
         self._move(state)
         c = self._fluid_counts()
         self.imbalance = float(c.max() / c.mean()) if c.mean() > 0 else 1.0
-        if self.imbalance > self.rebalance_threshold:
+        if self.imbalance > self._trigger:
             before = self.imbalance
             f, w = self._weights(state)
             self.tree = kdtree.build(state.x[f], state.y[f], self.size,
@@ -231,10 +235,24 @@ class KDTreeDomain:
             self.rebuilds += 1
             c = self._fluid_counts()
             self.imbalance = float(c.max() / c.mean()) if c.mean() > 0 else 1.0
+            trigger = self._trigger
+            self._set_trigger()
             if self.is_root:
                 log.info("step %d: fluid imbalance %.4f > %.4g: k-d tree rebuilt (rebuild %d), "
                          "imbalance now %.4f", self.sim.step_count if self.sim else -1, before,
-                         self.rebalance_threshold, self.rebuilds, self.imbalance)
+                         trigger, self.rebuilds, self.imbalance)
+                if self._trigger > self.rebalance_threshold:
+                    log.warning("the k-d tree cannot balance below the threshold %.4g (imbalance "
+                                "%.4f: too few fluid particles per rank, or whole lattice planes); "
+                                "next rebuild when the imbalance exceeds %.4f",
+                                self.rebalance_threshold, self.imbalance, self._trigger)
+
+    def _set_trigger(self) -> None:
+        """Imbalance that triggers the next rebuild: the threshold, or -- when the last rebuild
+        could not get below it (fewer fluid particles than ranks, lattice planes kept whole) --
+        the imbalance it reached times the threshold, so the tree is not rebuilt every step."""
+        t = self.rebalance_threshold
+        self._trigger = t if self.imbalance <= t else self.imbalance * t
 
     def _move(self, state) -> None:
         """Send own particles outside this rank's rectangle to their owners."""

@@ -31,7 +31,7 @@ properties:
         type: [number, "null"]
         exclusiveMinimum: 0
         default: null
-        description: "reference speed of sound (m s-1); null: 10 x max(|v0|, sqrt(2 g D)) with D the deepest water column"
+        description: "reference speed of sound (m s-1); null: 10 x sqrt(|v0|^2 + 2 g F), F the fall (m) from the highest fluid particle to the lowest particle (the largest speed the water can reach; the solver checks the same bound)"
       gravity:
         type: number
         exclusiveMinimum: 0

@@ -1,13 +1,16 @@
 """Benchmarks of the distributed SPH solver (issue 7).
 
-``python benchmarks/bench_sph_mpi.py scaling [--dx 0.02] [--steps 10] [--ranks 1 2]``
+``python benchmarks/bench_sph_mpi.py scaling [--dx 0.02] [--steps 10] [--ranks 1 2] [--repeat 3]``
     Strong scaling of SPHERIC Test 2 (Kleefsman et al. 2005, ``solvers.sph.cases.spheric_test2``):
     the same particle file on each rank count, one numba thread per rank (so N ranks use N cores),
-    ``--steps`` timed steps after 2 untimed ones (numba cache load, first halos). Prints per rank
-    count: wall time per step (slowest rank), parallel efficiency T1 / (N T_N) in wall time and in CPU
-    time of the busiest rank (the figure for dedicated cores on a shared machine), the share of the step
-    spent inside MPI calls (mean over ranks; it includes waiting for a slower rank), halo particles
-    received per rank and the fluid imbalance.
+    ``--steps`` timed steps after 2 untimed ones (numba cache load, first halos), each rank count
+    ``--repeat`` times, interleaved. Prints per rank count: wall time per step (slowest rank; best
+    and median of the repeats), parallel efficiency T1 / (N T_N) from the best and from the median
+    runs and in CPU time of the busiest rank, the share of the step spent inside MPI calls (mean
+    over ranks; it includes waiting for a slower rank), halo particles received per rank, the fluid
+    imbalance, and the machine's ceiling: T1 over the step time of N independent serial runs at once
+    (what the cores leave each other before any parallel overhead; a VM's vCPUs share caches,
+    memory bandwidth and clock).
 
 ``python benchmarks/bench_sph_mpi.py model [--ranks 64] [--dx 1.0]``
     Size model of the study (Fujita et al., Section 3, Table 3.1: 3,694,981 fluid + 2,218,985
@@ -71,7 +74,28 @@ def _rank_run(path, steps, warm, boundary_weight=0.0):
         print("RESULT " + json.dumps(allr), flush=True)
 
 
-def scaling(dx, steps, ranks, warm=2, boundary_weight=0.0):
+def _launch(nr, path, steps, warm, boundary_weight, env, bind=True):
+    """One run under mpiexec; ``bind``: each rank pinned to its own core (MPICH's ``-bind-to
+    core``, one numba thread per rank), so that the OS does not move ranks between cores."""
+    mpiexec = Path(sys.executable).parent / "mpiexec"
+    cmd = [str(mpiexec), *(["-bind-to", "core"] if bind else []), "-n", str(nr), sys.executable,
+           "-m", "mpi4py", __file__, "_rank", str(path), str(steps), str(warm), str(boundary_weight)]
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+
+
+def _result(proc, what):
+    out, err = proc.communicate()
+    line = [ln for ln in out.splitlines() if ln.startswith("RESULT ")]
+    if proc.returncode != 0 or not line:
+        raise SystemExit(f"{what} failed:\n{out[-2000:]}\n{err[-2000:]}")
+    return json.loads(line[0][7:])
+
+
+def scaling(dx, steps, ranks, warm=2, boundary_weight=0.0, repeat=3):
+    """Runs each rank count ``repeat`` times, interleaved (1, 2, 1, 2, ...) so that a slow spell of
+    a shared machine hits both alike; reports the best and the median of each. Then the machine's
+    own ceiling: N independent serial runs at once (no MPI, no halos) against one alone -- what
+    shared caches, memory bandwidth and clock leave of N cores before any parallel overhead."""
     from solvers.sph.cases import spheric_test2
     from solvers.sph.particle_file import write_particle_file
 
@@ -81,48 +105,63 @@ def scaling(dx, steps, ranks, warm=2, boundary_weight=0.0):
     path = tmp / f"spheric2_dx{dx:g}.nc"
     write_particle_file(path, arrays, attrs)
     print(f"SPHERIC Test 2, dx = {dx:g} m: {n} particles ({nf} fluid); {steps} timed steps after "
-          f"{warm}; 1 numba thread per rank; host has {os.cpu_count()} cores, load average "
-          f"{os.getloadavg()[0]:.2f}", flush=True)
-    mpiexec = Path(sys.executable).parent / "mpiexec"
+          f"{warm}; 1 numba thread per rank; {repeat} interleaved repeats; host has "
+          f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f}", flush=True)
     env = {**os.environ, "NUMBA_NUM_THREADS": "1", "PYTHONPATH": str(ROOT)}
+    runs = {nr: [] for nr in ranks}
+    for _ in range(repeat):
+        for nr in ranks:
+            res = _result(_launch(nr, path, steps, warm, boundary_weight, env), f"{nr} ranks")
+            runs[nr].append(res)
     rows = []
     for nr in ranks:
-        cmd = [str(mpiexec), "-n", str(nr), sys.executable, "-m", "mpi4py", __file__, "_rank",
-               str(path), str(steps), str(warm), str(boundary_weight)]
-        r = subprocess.run(cmd, capture_output=True, text=True, env=env)
-        line = [ln for ln in r.stdout.splitlines() if ln.startswith("RESULT ")]
-        if r.returncode != 0 or not line:
-            raise SystemExit(f"{nr} ranks failed:\n{r.stdout[-2000:]}\n{r.stderr[-2000:]}")
-        res = json.loads(line[0][7:])
-        wall = max(x["wall"] for x in res)
-        rows.append({"ranks": nr, "s_per_step": wall / steps,
-                     "cpu_s_per_step": max(x["cpu"] for x in res) / steps,
-                     "comm_share": float(np.mean([x["comm"] / x["wall"] for x in res])),
-                     "halo_per_rank": float(np.mean([x["halo"] for x in res])),
-                     "imbalance": res[0]["imbalance"], "rebuilds": res[0]["rebuilds"],
-                     "load_avg": os.getloadavg()[0],
+        walls = [max(x["wall"] for x in res) / steps for res in runs[nr]]
+        cpus = [max(x["cpu"] for x in res) / steps for res in runs[nr]]
+        best = runs[nr][int(np.argmin(walls))]
+        rows.append({"ranks": nr, "s_per_step": float(np.min(walls)),
+                     "s_per_step_median": float(np.median(walls)), "s_per_step_all": walls,
+                     "cpu_s_per_step": float(np.min(cpus)),
+                     "comm_share": float(np.mean([x["comm"] / x["wall"] for x in best])),
+                     "halo_per_rank": float(np.mean([x["halo"] for x in best])),
+                     "imbalance": best[0]["imbalance"], "rebuilds": best[0]["rebuilds"],
                      "per_rank": [{"held": x["n"], "comm_share": x["comm"] / x["wall"]}
-                                  for x in res]})
-    t1 = rows[0]["s_per_step"] * rows[0]["ranks"]
-    c1 = rows[0]["cpu_s_per_step"] * rows[0]["ranks"]
-    print(f"{'ranks':>5} {'s/step':>9} {'efficiency':>10} {'cpu eff.':>9} {'comm share':>10} "
-          f"{'halo/rank':>10} {'imbalance':>9} {'load':>5}")
+                                  for x in best]})
+    # ceiling: N serial runs at once vs one alone (the best of `repeat` each)
+    ceiling = {}
+    for nr in ranks:
+        if nr < 2:
+            continue
+        together = []
+        for _ in range(repeat):
+            # not bound: each mpiexec would pin its rank 0 to the same first core
+            procs = [_launch(1, path, steps, warm, boundary_weight, env, bind=False)
+                     for _ in range(nr)]
+            together.append(float(np.mean([_result(p, "serial copy")[0]["wall"] / steps
+                                           for p in procs])))
+        ceiling[nr] = rows[0]["s_per_step"] / min(together)
+    r1 = rows[0]
+    t1, t1m, c1 = (r1["s_per_step"] * r1["ranks"], r1["s_per_step_median"] * r1["ranks"],
+                   r1["cpu_s_per_step"] * r1["ranks"])
+    print(f"{'ranks':>5} {'s/step best':>11} {'median':>8} {'efficiency':>10} {'median eff.':>11} "
+          f"{'cpu eff.':>8} {'comm share':>10} {'halo/rank':>9} {'imbalance':>9} {'ceiling':>7}")
     for r in rows:
         r["efficiency"] = t1 / (r["ranks"] * r["s_per_step"])
-        # CPU seconds of the busiest rank: what a dedicated core per rank would take (MPICH polls
-        # while it waits, so waiting counts as CPU time); on a shared machine wall time also holds
-        # the time a rank was descheduled for other processes
+        r["efficiency_median"] = t1m / (r["ranks"] * r["s_per_step_median"])
+        # CPU seconds of the busiest rank (MPICH polls while it waits, so waiting counts)
         r["efficiency_cpu"] = c1 / (r["ranks"] * r["cpu_s_per_step"])
-        print(f"{r['ranks']:>5} {r['s_per_step']:>9.4f} {r['efficiency']:>10.3f} "
-              f"{r['efficiency_cpu']:>9.3f} "
-              f"{r['comm_share']:>10.3f} {r['halo_per_rank']:>10.0f} {r['imbalance']:>9.4f} "
-              f"{r['load_avg']:>5.2f}")
+        r["machine_ceiling"] = ceiling.get(r["ranks"], 1.0)
+        print(f"{r['ranks']:>5} {r['s_per_step']:>11.4f} {r['s_per_step_median']:>8.4f} "
+              f"{r['efficiency']:>10.3f} {r['efficiency_median']:>11.3f} {r['efficiency_cpu']:>8.3f} "
+              f"{r['comm_share']:>10.3f} {r['halo_per_rank']:>9.0f} {r['imbalance']:>9.4f} "
+              f"{r['machine_ceiling']:>7.3f}")
         if r["ranks"] > 1:
             print("      per rank (held particles incl. halos, comm share): " +
                   ", ".join(f"{p['held']} {p['comm_share']:.3f}" for p in r["per_rank"]))
+    print("efficiency = T1 / (N T_N) from the best runs; ceiling = T1 / T of N independent serial "
+          "runs at once (1.0 = the cores do not slow each other)")
     return {"case": "spheric_test2", "dx": dx, "boundary_weight": boundary_weight,
-            "particles": n, "fluid": nf, "steps": steps,
-            "rows": rows}
+            "particles": n, "fluid": nf, "steps": steps, "repeat": repeat,
+            "load_avg_end": os.getloadavg()[0], "rows": rows}
 
 
 # ------------------------------------------------------------------------------------ model
@@ -202,6 +241,7 @@ def main(argv=None):
     s.add_argument("--ranks", type=int, nargs="+", default=[1, 2])
     s.add_argument("--boundary-weight", type=float, default=0.0,
                    help="load of a boundary particle in the k-d balance (0: fluid count, the study)")
+    s.add_argument("--repeat", type=int, default=3, help="interleaved runs per rank count")
     s.add_argument("--json", default=None)
     m = sub.add_parser("model")
     m.add_argument("--ranks", type=int, default=64)
@@ -209,7 +249,7 @@ def main(argv=None):
     m.add_argument("--json", default=None)
     a = ap.parse_args(argv)
     if a.cmd == "scaling":
-        res = scaling(a.dx, a.steps, a.ranks, boundary_weight=a.boundary_weight)
+        res = scaling(a.dx, a.steps, a.ranks, boundary_weight=a.boundary_weight, repeat=a.repeat)
     else:
         res = model(a.ranks, a.dx)
     if a.json:

@@ -12,8 +12,9 @@ increase per particle (bytes).
 
     python benchmarks/bench_sph.py [--steps 20] [--threads N] [--pysph [--pysph-tf 0.004]]
 
-``--pysph`` runs ``/work/shared/bench/pysph_spheric2.sh`` in the same command with the same thread
-count and prints both figures and their ratio.
+``--pysph`` runs the peer baseline ``../shared/bench/pysph_spheric2.sh`` (beside the checkout; another
+path with ``$PYSPH_BENCH``) in the same command with the same thread count and
+prints both figures and their ratio.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
-PYSPH = Path("/work/shared/bench/pysph_spheric2.sh")
+PYSPH = Path(os.environ.get("PYSPH_BENCH", ROOT.parent / "shared" / "bench" / "pysph_spheric2.sh"))
 
 
 def _status(key: str) -> int:
@@ -92,6 +93,9 @@ def child(a) -> dict:
 
 
 def run_pysph(threads: int, tf: float) -> dict:
+    if not PYSPH.is_file():
+        raise SystemExit(f"{PYSPH}: PySPH peer benchmark not found -- fix: set PYSPH_BENCH to the "
+                         "path of pysph_spheric2.sh, or run without --pysph")
     r = subprocess.run(["bash", str(PYSPH), repr(tf), str(threads)], capture_output=True, text=True)
     line = [ln for ln in r.stdout.splitlines() if ln.startswith("pysph")]
     if r.returncode != 0 or not line:

@@ -5,7 +5,6 @@ import logging
 
 import numpy as np
 import pytest
-import shapely
 from pyproj import Geod
 
 from ccd.errors import CCDError

@@ -3,9 +3,7 @@
 import re
 import subprocess
 import sys
-from pathlib import Path
 
-import pytest
 
 
 def snakemake(root, *args, cwd=None):

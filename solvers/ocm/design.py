@@ -624,7 +624,7 @@ def check_design(sk: Skeleton, cfg: DesignConfig) -> dict:
         beam["q"] = np.stack([np.zeros_like(beam["EI"]), np.full_like(beam["EI"], qline.sum())], -1)
         r = solve_frame(lines, zs, col, beam, np.stack([lat, np.zeros(n)], axis=1))
         drift[:, d] = np.abs(np.diff(np.concatenate([[0.0], r.u[:, 0]]))) / h
-        kind = BEAM = 1 + d
+        kind = 1 + d  # the member kind of the beams along direction d
         key = mem["ix"] if d == 0 else mem["iy"]
         pkey = mem["iy"] if d == 0 else mem["ix"]
         for e in np.flatnonzero(mem["kind"] == kind):

@@ -48,13 +48,12 @@ Formulas: :mod:`solvers.ocm.design`.
 from __future__ import annotations
 
 import json
-import os
-import uuid
 from pathlib import Path
 
 import numpy as np
 import xarray as xr
 
+from solvers._files import open_netcdf_checked, write_netcdf_atomic
 from solvers.ocm.design import DesignConfig, Skeleton
 
 BUILDING_VARS = {
@@ -100,10 +99,6 @@ MEMBER_VARS = {
 }
 INT_VARS = {"bid", "storeys", "design_ok", "nx_spans", "ny_spans", "level", "ix", "iy", "kind",
             "node_a", "node_b"}
-
-
-def _tmp(path: Path) -> Path:
-    return path.with_name(f".{path.stem}_tmp{uuid.uuid4().hex[:8]}{path.suffix}")
 
 
 def write_models(path, skeletons: list[Skeleton], cfg: DesignConfig, history: str = "",
@@ -160,34 +155,17 @@ def write_models(path, skeletons: list[Skeleton], cfg: DesignConfig, history: st
     gattrs.update(attrs or {})
     ds = xr.Dataset(data, attrs=gattrs)
     enc = {k: {"zlib": True, "complevel": 4, "shuffle": True} for k in data}
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = _tmp(path)
-    try:
-        ds.to_netcdf(tmp, format="NETCDF4", encoding=enc)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-    return path
+    return write_netcdf_atomic(ds, path, enc)
 
 
 def read_models(path) -> tuple[list[Skeleton], DesignConfig, dict]:
     """Read and validate a model file; returns (skeletons, design config, global attributes)."""
     path = Path(path)
-    if not path.exists():
-        raise ValueError(f"{path}: model file does not exist -- fix: run build_ocm_models first")
-    try:
-        with xr.open_dataset(path, engine="netcdf4") as ds:
-            ds = ds.load()
-    except Exception as exc:
-        raise ValueError(f"{path}: cannot open as netCDF ({exc}) -- fix: re-create it") from exc
     need = ([f"{d}_{k}" for d in ("storey",) for k in STOREY_VARS] +
             [f"member_{k}" for k in MEMBER_VARS] + [f"node_{k}" for k in NODE_VARS] +
             list(BUILDING_VARS) + ["grid_xs", "grid_ys"])
-    missing = [k for k in need if k not in ds.variables]
-    if missing:
-        raise ValueError(f"{path}: variables {missing[:6]} are missing -- fix: write model files "
-                         "with solvers.ocm.model_file.write_models")
+    ds = open_netcdf_checked(path, "model file", need,
+                             "run build_ocm_models (solvers.ocm.model_file.write_models) again")
     try:
         cfg = DesignConfig.from_dict(json.loads(ds.attrs.get("design_config", "{}")))
     except ValueError as exc:

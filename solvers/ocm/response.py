@@ -33,12 +33,12 @@ Global attributes: ``motion`` (files, format, PGA, scale factor, baseline), ``so
 from __future__ import annotations
 
 import json
-import os
-import uuid
 from pathlib import Path
 
 import numpy as np
 import xarray as xr
+
+from solvers._files import open_netcdf_checked, write_netcdf_atomic
 
 BUILDING_OUT = {
     "drift_max": ("rad", "max inter-storey drift angle (vector)"),
@@ -90,32 +90,14 @@ def write_response(path, out: dict, attrs: dict) -> Path:
                     attrs={"title": "OCM seismic response of buildings (tsunamicity)",
                            "n_buildings": nb, **attrs})
     enc = {k: {"zlib": True, "complevel": 3} for k in data}
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.stem}_tmp{uuid.uuid4().hex[:8]}{path.suffix}")
-    try:
-        ds.to_netcdf(tmp, format="NETCDF4", encoding=enc)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-    return path
+    return write_netcdf_atomic(ds, path, enc)
 
 
 def read_response(path) -> xr.Dataset:
     """Open and validate a response file (loaded into memory)."""
-    path = Path(path)
-    if not path.exists():
-        raise ValueError(f"{path}: response file does not exist -- fix: run run_sra first")
-    try:
-        with xr.open_dataset(path, engine="netcdf4") as ds:
-            ds = ds.load()
-    except Exception as exc:
-        raise ValueError(f"{path}: cannot open as netCDF ({exc})") from exc
-    missing = [k for k in ("bid", "drift_max", "roof_drift_max", "floor_start", "disp")
-               if k not in ds.variables]
-    if missing:
-        raise ValueError(f"{path}: variables {missing} are missing -- fix: re-run run_sra")
-    return ds
+    return open_netcdf_checked(path, "response file",
+                               ("bid", "drift_max", "roof_drift_max", "floor_start", "disp"),
+                               "run run_sra (python -m solvers.ocm) again")
 
 
 def options_json(opt) -> str:

@@ -20,11 +20,11 @@ from __future__ import annotations
 
 import csv
 import json
-import os
-import uuid
 from pathlib import Path
 
 import numpy as np
+
+from solvers._files import atomic_write, atomic_write_bytes, write_netcdf_atomic
 
 DIAG_COLUMNS = ("time", "step", "dt", "kinetic_energy", "max_speed", "n_fluid", "fluid_mass",
                 "removed", "removed_mass")
@@ -35,22 +35,6 @@ FRAME_FIELDS = {
     "vx": ("m s-1", "x velocity"), "vy": ("m s-1", "y velocity"), "vz": ("m s-1", "z velocity"),
     "rho": ("kg m-3", "density"), "p": ("Pa", "pressure (Tait equation of state)"),
 }
-
-
-def _tmp(path: Path) -> Path:
-    return path.with_name(f".{path.name}.tmp{uuid.uuid4().hex[:8]}")
-
-
-def atomic_write_bytes(path, data: bytes) -> None:
-    path = Path(path)
-    tmp = _tmp(path)
-    try:
-        with open(tmp, "wb") as f:
-            f.write(data)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
 
 
 # ------------------------------------------------------------------------------------------ VTK
@@ -177,14 +161,7 @@ class FrameWriter:
             attrs={"step": sim.step_count, "frame": index, "dim": sim.dim, "dx": sim.dx, "h": sim.h,
                    "rho0": sim.rho0, "c0": sim.c0, "history": history, **self.attrs},
         )
-        path = self.out / "frames" / f"frame_{index:06d}.nc"
-        tmp = _tmp(path)
-        try:
-            ds.to_netcdf(tmp, format="NETCDF4")
-            os.replace(tmp, path)
-        finally:
-            if tmp.exists():
-                tmp.unlink()
+        path = write_netcdf_atomic(ds, self.out / "frames" / f"frame_{index:06d}.nc")
         if self.vtk:
             pts = np.column_stack([data["x"], data["y"], data["z"]])
             vel = np.column_stack([data["vx"], data["vy"], data["vz"]])
@@ -232,15 +209,15 @@ class CsvTable:
                 lines = [ln for ln in f if not ln.startswith("#")]
             rd = csv.DictReader(lines)
             rows = [r for r in rd if float(r["time"]) <= restart_time * (1 + 1e-15)]
-        tmp = _tmp(self.path)
-        with open(tmp, "w", newline="") as f:
-            if header_note:
-                f.write(f"# {header_note}\n")
-            w = csv.writer(f)
-            w.writerow(self.columns)
-            for r in rows:
-                w.writerow([r[c] for c in self.columns])
-        os.replace(tmp, self.path)
+        def write(tmp):
+            with open(tmp, "w", newline="") as f:
+                if header_note:
+                    f.write(f"# {header_note}\n")
+                w = csv.writer(f)
+                w.writerow(self.columns)
+                for r in rows:
+                    w.writerow([r[c] for c in self.columns])
+        atomic_write(self.path, write)
         self._f = open(self.path, "a", newline="")
         self._w = csv.writer(self._f)
 
@@ -286,15 +263,10 @@ def save_checkpoint(path, sim, extra: dict) -> Path:
     meta = {"attrs": _jsonable(sim.attrs), "params": sim.params.to_dict(), "source": sim.source,
             **extra}
     d["meta_json"] = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
-    tmp = _tmp(path)
-    try:
+    def write(tmp):
         with open(tmp, "wb") as f:
             np.savez(f, **d)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-    return path
+    return atomic_write(path, write)
 
 
 def load_checkpoint(path) -> tuple[dict, dict]:

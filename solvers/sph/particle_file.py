@@ -32,12 +32,12 @@ A user or a test can build such a file by hand for any geometry with :func:`writ
 from __future__ import annotations
 
 import math
-import os
-import uuid
 from pathlib import Path
 
 import numpy as np
 import xarray as xr
+
+from solvers._files import open_netcdf_checked, write_netcdf_atomic
 
 FLUID, BOUNDARY = 0, 1
 FIELDS = {
@@ -81,32 +81,15 @@ def write_particle_file(path, arrays: dict[str, np.ndarray], attrs: dict) -> Pat
             attrs[k] = np.asarray(v, dtype=np.float64)
         elif isinstance(v, bool):
             attrs[k] = int(v)
-    ds = xr.Dataset(data, attrs=attrs)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.stem}_tmp{uuid.uuid4().hex[:8]}{path.suffix}")
-    try:
-        ds.to_netcdf(tmp, format="NETCDF4")
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-    return path
+    return write_netcdf_atomic(xr.Dataset(data, attrs=attrs), path)
 
 
 def read_particle_file(path) -> tuple[dict[str, np.ndarray], dict]:
     """Read and validate a particle file; returns (arrays, attrs) with contiguous float64 arrays."""
     path = Path(path)
-    if not path.exists():
-        raise ValueError(f"{path}: particle file does not exist")
-    try:
-        with xr.open_dataset(path, engine="netcdf4") as ds:
-            ds = ds.load()
-    except Exception as exc:
-        raise ValueError(f"{path}: cannot read as netCDF ({exc})") from exc
-    missing = [k for k in FIELDS if k not in ds.variables]
-    if missing:
-        raise ValueError(f"{path}: variables {missing} are missing -- fix: write the file with "
-                         "solvers.sph.particle_file.write_particle_file")
+    ds = open_netcdf_checked(path, "particle file", FIELDS,
+                             "write it with solvers.sph.particle_file.write_particle_file (the "
+                             "build_particles rule)")
     attrs = dict(ds.attrs)
     missing = [k for k in REQUIRED_ATTRS if k not in attrs]
     if missing:

@@ -157,6 +157,28 @@ def test_input_validation(small_dam, tmp_path):
                  "--end-time", "1", "--quiet"]) == 2
 
 
+def test_bad_particle_files_name_the_file_and_the_fix(small_dam, tmp_path):
+    from solvers.sph.particle_file import read_particle_file
+
+    _, arrays, attrs = small_dam
+    with pytest.raises(ValueError, match=r"missing\.nc: particle file does not exist -- fix: write"):
+        read_particle_file(tmp_path / "missing.nc")
+    junk = tmp_path / "junk.nc"
+    junk.write_bytes(b"not netCDF at all")
+    with pytest.raises(ValueError, match=r"junk\.nc: cannot read the particle file as netCDF"):
+        read_particle_file(junk)
+    partial = tmp_path / "partial.nc"
+    xr.Dataset({"x": ("particle", arrays["x"])}).to_netcdf(partial)
+    with pytest.raises(ValueError, match=r"partial\.nc: variables \['y', 'z'.* are missing from the "
+                                         r"particle file"):
+        read_particle_file(partial)
+    # a write that fails leaves neither the target nor a temporary file behind
+    out = tmp_path / "out" / "p.nc"
+    with pytest.raises(Exception):
+        write_particle_file(out, {**arrays, "x": arrays["x"][:-1]}, attrs)
+    assert not out.exists() and list(out.parent.glob("*")) == []
+
+
 def test_runs_under_mpi4py_module_launcher(small_dam, tmp_path):
     path, _, _ = small_dam
     env = dict(os.environ, PYTHONPATH=str(ROOT))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import glob
 import logging
 import os
@@ -57,3 +58,17 @@ def expand_source_path(path: str) -> tuple[list[str], bool]:
     if not found:
         raise CCDError(path, "no input files found", fix="check the source path in the config")
     return found, explicit
+
+
+def read_csv_rows(path, columns: tuple, writer: str) -> list[dict]:
+    """Rows (dicts of strings) of a CSV written by ``writer`` (a rule / script named in the fix),
+    whose header must be exactly ``columns``."""
+    path = Path(path)
+    if not path.exists():
+        raise CCDError(path, "file does not exist", fix=f"run {writer}")
+    with open(path, newline="") as f:
+        rd = csv.DictReader(f)
+        if tuple(rd.fieldnames or ()) != tuple(columns):
+            raise CCDError(path, f"columns {rd.fieldnames} are not {list(columns)}",
+                           fix=f"write it with {writer}")
+        return list(rd)

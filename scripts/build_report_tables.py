@@ -16,6 +16,7 @@ from pathlib import Path
 
 from ccd.atomic import atomic_path
 from ccd.errors import CCDError
+from scripts._common import read_csv_rows
 
 log = logging.getLogger("build_report_tables")
 
@@ -31,14 +32,7 @@ STYLE = ("<style>body{font-family:sans-serif;font-size:13px;margin:12px}"
 def read_counts(path) -> dict[tuple[str, str], int]:
     """{(kind, part): count} of one case's particle_counts.csv; returns also the case name."""
     path = Path(path)
-    if not path.exists():
-        raise CCDError(path, "file does not exist", fix="run the rule build_particles")
-    with open(path, newline="") as f:
-        rd = csv.DictReader(f)
-        if tuple(rd.fieldnames or ()) != COUNT_COLUMNS:
-            raise CCDError(path, f"columns {rd.fieldnames} are not {list(COUNT_COLUMNS)}",
-                           fix="write it with scripts/build_particles.py")
-        rows = list(rd)
+    rows = read_csv_rows(path, COUNT_COLUMNS, "the rule build_particles (scripts/build_particles.py)")
     out, cases = {}, set()
     for i, r in enumerate(rows):
         try:

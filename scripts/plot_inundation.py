@@ -15,7 +15,6 @@ come from the case's SHAPE layer; a layer with ``collapsed`` (the damaged case) 
 buildings in brown. Cells of the grid are drawn as squares centred on the grid vertices.
 """
 
-import csv
 import logging
 from pathlib import Path
 
@@ -31,6 +30,7 @@ from matplotlib.patches import Patch  # noqa: E402
 
 from ccd.atomic import atomic_path  # noqa: E402
 from ccd.errors import CCDError  # noqa: E402
+from scripts._common import read_csv_rows  # noqa: E402
 from ccd.grid import read_grid  # noqa: E402
 from ccd.shape import read_buildings  # noqa: E402
 
@@ -255,14 +255,7 @@ def plot_difference(difference_path, out_png, buildings_paths: dict | None = Non
 def read_gauges_csv(path) -> dict[str, dict[str, np.ndarray]]:
     """{gauge: {"x", "y", "time", "depth", "speed"}} from a gauges CSV of scripts/extract_gauges.py."""
     path = Path(path)
-    if not path.exists():
-        raise CCDError(path, "file does not exist", fix="run the rule extract_gauges")
-    with open(path, newline="") as f:
-        rd = csv.DictReader(f)
-        if tuple(rd.fieldnames or ()) != GAUGE_COLUMNS:
-            raise CCDError(path, f"columns {rd.fieldnames} are not {list(GAUGE_COLUMNS)}",
-                           fix="write it with scripts/extract_gauges.py")
-        rows = list(rd)
+    rows = read_csv_rows(path, GAUGE_COLUMNS, "the rule extract_gauges (scripts/extract_gauges.py)")
     out: dict[str, dict[str, list]] = {}
     for i, r in enumerate(rows):
         try:

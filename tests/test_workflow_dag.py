@@ -54,3 +54,22 @@ def test_bad_dem_fails_the_rule_and_leaves_no_partial_output(root, tmp_path):
     assert "broken.asc" in res.stdout + res.stderr
     leftovers = list((out / "merewether").rglob("*")) if (out / "merewether").exists() else []
     assert not [p for p in leftovers if p.is_file()], leftovers
+
+
+def test_slurm_profile_plans_solver_rules_under_srun(root, tmp_path):
+    """The SLURM profile parses with snakemake-executor-plugin-slurm and turns the solver rules into
+    MPI jobs: `srun -n 64` for the SPH runs and `srun -n 24` for the SRA, one thread per rank, with
+    the account/partition placeholders the README tells the user to set (dry run, no cluster)."""
+    import pytest
+
+    pytest.importorskip("snakemake_executor_plugin_slurm")
+    res = snakemake(root, "--profile", str(root / "workflow" / "profiles" / "slurm"), "-n", "-p",
+                    "--directory", str(root), "--configfile", str(root / "config/scenarios/tiny.yaml"),
+                    "--config", f"results_dir={tmp_path}")
+    assert res.returncode == 0, res.stderr[-3000:] + res.stdout[-3000:]
+    shells = [ln for ln in res.stdout.splitlines() if ln.startswith("Shell command:")]
+    sph = [ln for ln in shells if "-m solvers.sph run" in ln]
+    sra = [ln for ln in shells if "-m solvers.ocm" in ln]
+    assert len(sph) == 2 and all("NUMBA_NUM_THREADS=1 srun -n 64 python -m mpi4py" in ln for ln in sph)
+    assert len(sra) == 1 and "srun -n 24 python -m mpi4py" in sra[0]
+    assert "slurm_account=CHANGE_ME" in res.stdout

@@ -25,7 +25,8 @@ rule build_ocm_models:
 
 rule run_sra:
     """Seismic response analysis of every building under MPI:
-    `{params.launcher} -n {resources.tasks} python -m mpi4py -m solvers.ocm run`."""
+    `{resources.mpi} -n {resources.tasks} python -m mpi4py -m solvers.ocm run` (mpiexec locally,
+    srun under the SLURM profile)."""
     input:
         models=os.path.join(SEISMIC, "ocm_models.nc"),
         motion=motion_files(config["ground_motion"]),
@@ -36,13 +37,13 @@ rule run_sra:
     benchmark:
         os.path.join(BENCH, "run_sra.tsv")
     params:
-        launcher=config["mpi"]["launcher"],
         options=sra_options(config["ground_motion"], config["seismic"]["solver"]),
     threads: config["seismic"]["solver"]["threads"]
     resources:
+        mpi=config["mpi"]["launcher"],
         tasks=config["mpi"]["ocm_tasks"],
     shell:
-        "NUMBA_NUM_THREADS={threads} {params.launcher} -n {resources.tasks} "
+        "NUMBA_NUM_THREADS={threads} {resources.mpi} -n {resources.tasks} "
         "python -m mpi4py -m solvers.ocm run {input.models} --motion {input.motion} "
         "{params.options} --out {output.response} > {log} 2>&1"
 

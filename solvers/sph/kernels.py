@@ -123,6 +123,26 @@ def counting_sort(cell, kind, ncells, perm, cell_start, fluid_before):
         fill[c] += 1
 
 
+@njit(cache=True)
+def mark_fluid_neighbourhood(fluid_before, ncx, ncy, ncz, reach, near):
+    """``near[c] = 1`` for every cell within ``reach`` cells (in x, y and z) of a cell holding fluid,
+    else 0: a boundary particle in a cell with ``near == 0`` has no fluid candidate at all, so its
+    density rate is exactly 0 and the rate loop skips it in one test (most of a city's ground)."""
+    near[:] = 0
+    for c in range(ncx * ncy * ncz):
+        if fluid_before[c + 1] == fluid_before[c]:
+            continue
+        ix = c % ncx
+        t = c // ncx
+        iy = t % ncy
+        iz = t // ncy
+        for kz in range(max(iz - reach, 0), min(iz + reach, ncz - 1) + 1):
+            for ky in range(max(iy - reach, 0), min(iy + reach, ncy - 1) + 1):
+                base = (kz * ncy + ky) * ncx
+                for kx in range(max(ix - reach, 0), min(ix + reach, ncx - 1) + 1):
+                    near[base + kx] = 1
+
+
 @njit(cache=True, parallel=True)
 def gather_f8(src, perm, dst):
     for k in prange(perm.shape[0]):
@@ -165,7 +185,7 @@ NBUF = 1024  # neighbour buffer length; a particle with more candidates gets its
 
 @njit(cache=True, parallel=True, fastmath=FASTMATH)
 def compute_rates(x, y, z, vx, vy, vz, rho, pr2, mass, kind, halo,
-                  cell, cell_start, fluid_before, ncx, ncy, ncz, reach,
+                  cell, cell_start, fluid_before, near_fluid, ncx, ncy, ncz, reach,
                   h, sigma, nu, eps_xsph, alpha, c0, dd_mode, dd_delta, rho0, gx, gy, gz,
                   ax, ay, az, drho, xsx, xsy, xsz):
     """Rates of every held non-halo particle, gathered over its neighbours (threads over blocks of
@@ -196,6 +216,17 @@ def compute_rates(x, y, z, vx, vy, vz, rho, pr2, mass, kind, halo,
             if halo[i] != 0:
                 continue
             c = cell[i]
+            is_fluid = kind[i] == FLUID
+            if not is_fluid and near_fluid[c] == 0:
+                # no fluid within reach: the continuity sum below would add exactly nothing
+                drho[i] = 0.0
+                ax[i] = 0.0
+                ay[i] = 0.0
+                az[i] = 0.0
+                xsx[i] = 0.0
+                xsy[i] = 0.0
+                xsz[i] = 0.0
+                continue
             ix = c % ncx
             t = c // ncx
             iy = t % ncy
@@ -209,7 +240,6 @@ def compute_rates(x, y, z, vx, vy, vz, rho, pr2, mass, kind, halo,
             xi = x[i]
             yi = y[i]
             zi = z[i]
-            is_fluid = kind[i] == FLUID
             # candidates: rows of cells; a boundary particle skips rows without fluid (only fluid
             # neighbours move and change its density)
             ncand = 0

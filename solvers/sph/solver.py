@@ -92,6 +92,7 @@ class Simulation:
         self.grid = None
         self._cell_start = np.zeros(0, np.int32)
         self._fluid_before = np.zeros(0, np.int32)
+        self._near_fluid = np.zeros(0, np.uint8)
         attach = getattr(self.domain, "attach", None)
         if attach is not None:  # the domain takes its share of the (replicated) particles
             attach(self)
@@ -161,10 +162,13 @@ class Simulation:
         if self._cell_start.shape[0] != ncells + 1:
             self._cell_start = np.zeros(ncells + 1, np.int32)
             self._fluid_before = np.zeros(ncells + 1, np.int32)
+            self._near_fluid = np.zeros(ncells, np.uint8)
         ws = self.ws
         K.cell_indices(s.x, s.y, s.z, origin[0], origin[1], origin[2], 1.0 / cs, ncx, ncy, ncz,
                        ws.cell)
         K.counting_sort(ws.cell, s.kind, ncells, ws.perm, self._cell_start, self._fluid_before)
+        K.mark_fluid_neighbourhood(self._fluid_before, ncx, ncy, ncz, self.params.reach,
+                                   self._near_fluid)
         ws.arrays["buf"] = s.permute(ws.perm, ws.buf)
         # same positions, now in cell order: recomputing is cheaper than a second gather buffer
         K.cell_indices(s.x, s.y, s.z, origin[0], origin[1], origin[2], 1.0 / cs, ncx, ncy, ncz,
@@ -182,7 +186,8 @@ class Simulation:
         # the expensive fluid blocks, no longer holds the others up at the end of the loop
         prev = numba.set_parallel_chunksize(PARALLEL_CHUNK)
         K.compute_rates(s.x, s.y, s.z, s.vx, s.vy, s.vz, s.rho, ws.pr2, s.mass, s.kind, s.halo,
-                        ws.cell, self._cell_start, self._fluid_before, ncx, ncy, ncz, p.reach,
+                        ws.cell, self._cell_start, self._fluid_before, self._near_fluid,
+                        ncx, ncy, ncz, p.reach,
                         self.h, self.sigma, p.nu, p.xsph_eps, p.alpha, self.c0, self.dd_mode,
                         p.delta, self.rho0, g[0], g[1], g[2],
                         ws.ax, ws.ay, ws.az, ws.drho, ws.xsx, ws.xsy, ws.xsz)

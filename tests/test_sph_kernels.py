@@ -52,6 +52,22 @@ def test_counting_sort_is_stable_and_complete():
         assert fb[c + 1] - fb[c] == np.count_nonzero((cell == c) & (kind == 0))
 
 
+def test_near_fluid_flag_marks_the_reach_neighbourhood_of_fluid_cells():
+    rng = np.random.default_rng(3)
+    ncx, ncy, ncz, reach = 11, 7, 5, 1
+    ncells = ncx * ncy * ncz
+    counts = np.zeros(ncells, np.int32)
+    counts[rng.choice(ncells, 6, replace=False)] = 1
+    fb = np.concatenate([[0], np.cumsum(counts)]).astype(np.int32)
+    near = np.full(ncells, 7, np.uint8)
+    K.mark_fluid_neighbourhood(fb, ncx, ncy, ncz, reach, near)
+    iz, iy, ix = np.unravel_index(np.arange(ncells), (ncz, ncy, ncx))
+    fz, fy, fx = np.unravel_index(np.flatnonzero(counts), (ncz, ncy, ncx))
+    # Chebyshev distance in cells to the nearest fluid cell <= reach
+    d = np.max(np.abs(np.stack([ix[:, None] - fx, iy[:, None] - fy, iz[:, None] - fz])), axis=0)
+    assert np.array_equal(near, (d.min(axis=1) <= reach).astype(np.uint8))
+
+
 def _brute_rates(s, p, h, sigma, c0, rho0, g, dd_mode):
     """Direct O(N^2) evaluation of (2.3), (2.5), XSPH and the optional terms, written independently
     of the cell loops (vectorised numpy over all pairs)."""
@@ -112,6 +128,14 @@ def test_rates_match_brute_force(dim, dd):
     vel[kind == 1] = 0.0
     if dim == 2:
         vel[:, 1] = 0.0
+    # a patch of ground far from any fluid (0.2 m away, > 10 cells): the rate loop skips it through
+    # the near-fluid cell flag and must still give exactly the brute-force zero rates
+    far = pos[kind == 1].copy()
+    far[:, 0] += 0.2
+    pos = np.vstack([pos, far])
+    vel = np.vstack([vel, np.zeros_like(far)])
+    kind = np.concatenate([kind, np.ones(far.shape[0], np.int8)])
+    n = pos.shape[0]
     rho = 1000.0 * (1 + rng.normal(0, 0.01, n))
     arrays = {"x": pos[:, 0], "y": pos[:, 1], "z": pos[:, 2], "vx": vel[:, 0], "vy": vel[:, 1],
               "vz": vel[:, 2], "rho": rho, "mass": 1000.0 * dx ** dim * np.ones(n), "kind": kind}
@@ -122,8 +146,14 @@ def test_rates_match_brute_force(dim, dd):
     sim = Simulation(ParticleState.from_arrays(arrays), attrs, p)
     sim.use_threads(1)
     sim._sort()
+    ws = sim.ws
+    for k in ("drho", "ax", "xsx"):  # stale values must be overwritten, skipped particles too
+        ws.arrays[k][:] = np.nan
     sim._evaluate()
-    s, ws = sim.state, sim.ws
+    s = sim.state
+    assert np.count_nonzero(sim._near_fluid == 0) > 0
+    skipped = (s.kind == 1) & (sim._near_fluid[ws.cell[:s.n]] == 0)
+    assert np.count_nonzero(skipped) == far.shape[0]
     acc, drho, xs = _brute_rates(s, p, h, sim.sigma, 20.0, 1000.0, sim.gravity, DENSITY_DIFFUSION[dd])
     got = np.column_stack([ws.ax, ws.ay, ws.az])
     # the sums differ only by summation order: relative 1e-10 of the largest term

@@ -38,7 +38,7 @@ tsunami:
   side_walls: [north, west, east]   # the flow leaves only through the open southern edge
 
 # The SPH run: 10 s of the surge running through the first rows of houses; the whole default scenario
-# runs in about 9 minutes on 2 idle cores, 4 of them for each SPH case (173,084 particles, 3,521
+# runs in about 7 minutes on 2 idle cores, 3 of them for each SPH case (173,084 particles, 3,521
 # steps at c0 = 194 m/s; config/scenarios/merewether_full.yaml: 1 m particles, 50 s).
 sph:
   end_time: 10.0

@@ -101,7 +101,7 @@ def invariants(path, steps):
     k = np.arange(n - 1)
     dom.tree = kdtree.KDTree(np.zeros(n - 1, np.int64), cuts, -1 - k,
                              np.where(k + 1 < n - 1, k + 1, -n), boxes, n)
-    dom._move(s)
+    dom._move(s, everything=True)  # a new tree: boundary particles change owner too
     c = dom._fluid_counts()
     skew = float(c.max() / c.mean())
     _check(skew > 1.1, f"the skewed start is not unbalanced ({skew})")
@@ -127,6 +127,11 @@ def invariants(path, steps):
         _check(abs(m - m_total) <= 1e-12 * m_total, f"step {sim.step_count}: mass {m} != {m_total}")
         if k % 5 == 0:
             dom.migrate(s)
+            own = s.halo == 0
+            # after migration every own particle, fluid or boundary, lies in this rank's rectangle
+            wrong = np.count_nonzero(dom.tree.owner(s.x[own], s.y[own]) != dom.rank)
+            _check(wrong == 0, f"rank {dom.rank} step {sim.step_count}: {wrong} own particles lie "
+                   "outside its rectangle")
             dom.exchange_halos(s, refresh=False)
             own = s.halo == 0
             allxyz = np.concatenate(comm.allgather(np.column_stack([s.x[own], s.y[own], s.z[own]])))

@@ -49,6 +49,7 @@ import time
 import numpy as np
 
 from . import kdtree
+from .kernels import FLUID
 from .state import PRIMARY
 
 log = logging.getLogger("solvers.sph")
@@ -231,7 +232,7 @@ class KDTreeDomain:
             self.tree = kdtree.build(state.x[f], state.y[f], self.size,
                                      reduce_sum=lambda v: self.allreduce(v, "sum"),
                                      reduce_max=lambda v: self.allreduce(v, "max"), weights=w)
-            self._move(state)
+            self._move(state, everything=True)
             self.rebuilds += 1
             c = self._fluid_counts()
             self.imbalance = float(c.max() / c.mean()) if c.mean() > 0 else 1.0
@@ -254,13 +255,23 @@ class KDTreeDomain:
         t = self.rebalance_threshold
         self._trigger = t if self.imbalance <= t else self.imbalance * t
 
-    def _move(self, state) -> None:
-        """Send own particles outside this rank's rectangle to their owners."""
-        owner = self.tree.owner(state.x, state.y)
-        go = owner != self.rank
-        idx = np.flatnonzero(go)
-        idx = idx[np.argsort(owner[idx], kind="stable")]
-        counts = np.bincount(owner[idx], minlength=self.size).astype(np.int64)
+    def _move(self, state, everything: bool = False) -> None:
+        """Send own particles outside this rank's rectangle to their owners.
+
+        Boundary particles never move, so between rebuilds of the tree only the fluid particles
+        are tested (``everything=True`` after a rebuild tests all)."""
+        if everything:
+            cand = np.arange(state.n)
+        else:
+            cand = np.flatnonzero(state.kind == FLUID)
+        owner = self.tree.owner(state.x[cand], state.y[cand])
+        leaving = owner != self.rank
+        idx, dest = cand[leaving], owner[leaving]
+        order = np.argsort(dest, kind="stable")
+        idx, dest = idx[order], dest[order]
+        go = np.zeros(state.n, bool)
+        go[idx] = True
+        counts = np.bincount(dest, minlength=self.size).astype(np.int64)
         rows = _pack(state, idx, MOVE_FIELDS)
         recv, _ = self._alltoallv(rows, counts, len(MOVE_FIELDS))
         if idx.size:
@@ -301,12 +312,18 @@ class KDTreeDomain:
         self._halo_slots = np.arange(self._halo_start, state.n)
         self._halo_pid = new["pid"]
 
-    def _current(self, state, old_idx: np.ndarray, pids: np.ndarray) -> np.ndarray:
-        """Where the particles held at ``old_idx`` before the solver's sort are now."""
+    def _inverse_sort(self, state) -> np.ndarray | None:
+        """Position after the solver's sort of the particle held at each index before it."""
         perm = getattr(getattr(self.sim, "ws", None), "arrays", {}).get("perm")
-        if perm is not None and perm.shape[0] == state.n:
-            inv = np.empty(state.n, np.int64)
-            inv[perm] = np.arange(state.n)
+        if perm is None or perm.shape[0] != state.n:
+            return None
+        inv = np.empty(state.n, np.int64)
+        inv[perm] = np.arange(state.n)
+        return inv
+
+    def _current(self, state, old_idx: np.ndarray, pids: np.ndarray, inv) -> np.ndarray:
+        """Where the particles held at ``old_idx`` before the solver's sort are now."""
+        if inv is not None:
             new = inv[old_idx]
             if np.array_equal(state.pid[new], pids):
                 return new
@@ -315,11 +332,12 @@ class KDTreeDomain:
         return order[pos]
 
     def _refresh_halos(self, state) -> None:
-        send_now = self._current(state, self._send_idx, self._send_pid)
+        inv = self._inverse_sort(state)
+        send_now = self._current(state, self._send_idx, self._send_pid, inv)
         rows = _pack(state, send_now, REFRESH_FIELDS)
         recv, _ = self._alltoallv(rows, self._send_counts, len(REFRESH_FIELDS))
         # the halos were appended in receive order at _halo_slots; the sort moved them
-        slots = self._current(state, self._halo_slots, self._halo_pid)
+        slots = self._current(state, self._halo_slots, self._halo_pid, inv)
         for j, k in enumerate(REFRESH_FIELDS):
             getattr(state, k)[slots] = recv[:, j]
 

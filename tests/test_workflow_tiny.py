@@ -70,6 +70,13 @@ def test_products_have_contract_and_non_trivial_values(tiny_run):
     assert np.isfinite(diff["max_depth_difference"].values).any()
     counts = (out / "tsunami" / "intact" / "particle_counts.csv").read_text()
     assert "fluid" in counts and "boundary" in counts
+    # the tiny scenario runs both solvers on 2 MPI ranks (mpi: in tiny.yaml)
+    import json
+
+    for case in ("intact", "damaged"):
+        info = json.loads((out / "tsunami" / case / "sph" / "run_info.json").read_text())
+        assert info["status"] == "completed" and info["domain"]["ranks"] == 2
+        assert info["mass_balance_rel"] == pytest.approx(0.0, abs=1e-12)
 
 
 def test_report_builds_with_every_figure(tiny_run):

@@ -30,8 +30,14 @@ tsunami:
 sph:
   end_time: 1.0
   frame_interval: 0.25
+  threads: 1
+
+# Both solvers on 2 MPI ranks of 1 thread each, so the CI run of the whole DAG goes through the k-d
+# tree decomposition (SPH) and the building distribution (OCM) under mpiexec, as on a cluster.
+mpi: {sph_tasks: 2, ocm_tasks: 2}
 
 products:
   gauges:
     - {name: street, x: 382500.0, y: 6354600.0}
     - {name: south, x: 382500.0, y: 6354565.0}
+seismic: {solver: {threads: 1}}

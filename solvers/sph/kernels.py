@@ -183,6 +183,18 @@ BLOCK = 64   # particles per parallel work item (one neighbour buffer each)
 NBUF = 1024  # neighbour buffer length; a particle with more candidates gets its own buffer
 
 
+@njit(cache=True, inline="always")
+def _boundary_rates(i, drho_i, drho, ax, ay, az, xsx, xsy, xsz):
+    """A dynamic boundary particle's rates: its density rate, no acceleration, no XSPH."""
+    drho[i] = drho_i
+    ax[i] = 0.0
+    ay[i] = 0.0
+    az[i] = 0.0
+    xsx[i] = 0.0
+    xsy[i] = 0.0
+    xsz[i] = 0.0
+
+
 @njit(cache=True, parallel=True, fastmath=FASTMATH)
 def compute_rates(x, y, z, vx, vy, vz, rho, pr2, mass, kind, halo,
                   cell, cell_start, fluid_before, near_fluid, ncx, ncy, ncz, reach,
@@ -219,13 +231,7 @@ def compute_rates(x, y, z, vx, vy, vz, rho, pr2, mass, kind, halo,
             is_fluid = kind[i] == FLUID
             if not is_fluid and near_fluid[c] == 0:
                 # no fluid within reach: the continuity sum below would add exactly nothing
-                drho[i] = 0.0
-                ax[i] = 0.0
-                ay[i] = 0.0
-                az[i] = 0.0
-                xsx[i] = 0.0
-                xsy[i] = 0.0
-                xsz[i] = 0.0
+                _boundary_rates(i, 0.0, drho, ax, ay, az, xsx, xsy, xsz)
                 continue
             ix = c % ncx
             t = c // ncx
@@ -275,13 +281,7 @@ def compute_rates(x, y, z, vx, vy, vz, rho, pr2, mass, kind, halo,
                     tq = 2.0 - q
                     dw = (-3.0 * q + 2.25 * q * q) if q < 1.0 else (-0.75 * tq * tq)
                     d -= mass[j] * (vx[j] * dx + vy[j] * dy + vz[j] * dz) * (dw / r)
-                drho[i] = sdw * d
-                ax[i] = 0.0
-                ay[i] = 0.0
-                az[i] = 0.0
-                xsx[i] = 0.0
-                xsy[i] = 0.0
-                xsz[i] = 0.0
+                _boundary_rates(i, sdw * d, drho, ax, ay, az, xsx, xsy, xsz)
                 continue
             vxi = vx[i]
             vyi = vy[i]

@@ -33,4 +33,5 @@ GRID_LAYERS: dict[str, tuple[str, str]] = {
     "max_depth": ("m", "maximum inundation depth"),
     "max_speed": ("m s-1", "maximum depth-averaged flow speed"),
     "arrival_time": ("s", "first time the depth exceeds the arrival threshold"),
+    "max_momentum_flux": ("m3 s-2", "maximum momentum flux per unit width, depth x speed^2"),
 }

@@ -5,6 +5,7 @@ writes one GRID file with
 
 * ``max_depth_difference`` (m) = max_depth(damaged) - max_depth(intact),
 * ``max_speed_difference`` (m s-1) = max_speed(damaged) - max_speed(intact),
+* ``max_momentum_flux_difference`` (m3 s-2) = max_momentum_flux(damaged) - max_momentum_flux(intact),
 * ``arrival_time_difference`` (s) = arrival_time(damaged) - arrival_time(intact); negative: the water
   comes earlier in the damaged city; NaN where either case is never wet there,
 * ``wet_change`` (int32): +1 where only the damaged case is ever wet, -1 where only the intact one
@@ -21,11 +22,13 @@ from ccd.provenance import history_line
 
 log = logging.getLogger("compare_cases")
 
-LAYERS = ("max_depth", "max_speed", "arrival_time")
+LAYERS = ("max_depth", "max_speed", "arrival_time", "max_momentum_flux")
 DIFFERENCE_ATTRS = {
     "max_depth_difference": {"units": "m", "long_name": "maximum inundation depth, damaged minus intact"},
     "max_speed_difference": {"units": "m s-1",
                              "long_name": "maximum flow speed, damaged minus intact"},
+    "max_momentum_flux_difference": {"units": "m3 s-2", "long_name": "maximum momentum flux "
+                                     "(depth x speed^2), damaged minus intact"},
     "arrival_time_difference": {"units": "s", "long_name": "arrival time, damaged minus intact",
                                 "comment": "NaN where either case is never wet"},
     "wet_change": {"units": "1", "long_name": "+1 wet only when damaged, -1 wet only when intact, 0 same"},

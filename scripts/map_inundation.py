@@ -4,8 +4,8 @@ Inputs of one case: the SPH output folder (``OUT/frames/frame_NNNNNN.nc``, :mod:
 the particle file the run started from (its ``mass`` per particle id; the frames carry no mass), the
 CCD ``elevation`` grid and the case's rasterised buildings (``surface`` = ground + building height)
 on the same grid, and the case's building SHAPE layer. Outputs: one GRID file with the layers
-``max_depth`` (m), ``max_speed`` (m s-1) and ``arrival_time`` (s) of :data:`ccd.layers.GRID_LAYERS`,
-and a CSV table of the flow around each building.
+``max_depth`` (m), ``max_speed`` (m s-1), ``arrival_time`` (s) and ``max_momentum_flux``
+(m3 s-2) of :data:`ccd.layers.GRID_LAYERS`, and a CSV table of the flow around each building.
 
 Method (a contract: the gauges, the difference layer and the figures rely on it)
 -------------------------------------------------------------------------------
@@ -47,13 +47,17 @@ Method (a contract: the gauges, the difference layer and the figures rely on it)
    time where ``d`` crosses the threshold between the last dry frame and the first wet one (linear in
    time), with ``"frame"`` the time of the first wet frame. A cell wet in the first frame arrives at
    that frame's time (the initial water). **Where the cell is never wet, arrival_time is NaN** (the
-   netCDF ``_FillValue``). Values are sampled at the frame times only: a peak between two frames is
+   netCDF ``_FillValue``). ``max_momentum_flux`` is the maximum over the wet frames of ``d u^2``
+   (``u`` the column's speed): the quantity the hydrodynamic force on a structure per unit width
+   scales with (FEMA P-646, 2019: F = rho C_d B (h u^2)_max / 2), which peaks neither where the
+   water is deepest nor where it is fastest. Values are sampled at the frame times only: a peak between two frames is
    not seen, so choose the frame interval accordingly.
 
 Buildings. For each building (``bid``; the parts of a multi-part building together) the ring of width
 ``w`` (``building_ring_width``) around its footprint is ``buffer(w) - footprint``; the statistics are
 over the grid vertices in the ring that are not covered by any building of the case (``building_id``
-of the rasterised layer = -1): ``max_depth_m`` and ``max_speed_m_s`` (maxima), ``arrival_time_s``
+of the rasterised layer = -1): ``max_depth_m``, ``max_speed_m_s`` and ``max_momentum_flux_m3_s2``
+(maxima), ``arrival_time_s``
 (the earliest arrival; empty where the ring is never wet) and ``n_cells`` (0: no free vertex in the
 ring; the values are then empty), with the building's ``height_m`` and, in a layer that has it (the
 damaged case), ``collapsed`` (0/1) copied from the SHAPE layer.
@@ -80,7 +84,8 @@ log = logging.getLogger("map_inundation")
 
 FRAME_VARIABLES = ("x", "y", "z", "vx", "vy", "rho")
 ARRIVAL_MODES = ("linear", "frame")
-BUILDING_COLUMNS = ("bid", "n_cells", "max_depth_m", "max_speed_m_s", "arrival_time_s", "height_m")
+BUILDING_COLUMNS = ("bid", "n_cells", "max_depth_m", "max_speed_m_s", "arrival_time_s", "height_m",
+                    "max_momentum_flux_m3_s2")
 METHOD_TEXT = ("volume depth sum(m/rho)/b^2 of particles contiguous from the column base (gaps <= "
                "contiguity_gap); mass-weighted horizontal speed; grid vertex = containing column; "
                "max over frames; arrival = first time depth > wet_threshold")
@@ -366,13 +371,15 @@ def column_fields(x, y, z, vx, vy, rho, mass, cols: Columns, base: np.ndarray, g
 # --------------------------------------------------------------------------------------------------
 
 class Accumulator:
-    """Maximum depth, maximum wet speed and arrival time of every column over a stream of frames."""
+    """Maximum depth, maximum wet speed, maximum wet momentum flux and arrival time of every column
+    over a stream of frames."""
 
     def __init__(self, ncol: int, wet_threshold: float, interpolation: str = "linear"):
         self.thr = float(wet_threshold)
         self.interp = interpolation
         self.max_depth = np.zeros(ncol)
         self.max_speed = np.zeros(ncol)
+        self.max_flux = np.zeros(ncol)
         self.arrival = np.full(ncol, np.nan)
         self.prev_depth = None
         self.prev_time = None
@@ -382,6 +389,7 @@ class Accumulator:
         np.maximum(self.max_depth, depth, out=self.max_depth)
         wet = depth > self.thr
         np.maximum(self.max_speed, np.where(wet, speed, 0.0), out=self.max_speed)
+        np.maximum(self.max_flux, np.where(wet, depth * speed * speed, 0.0), out=self.max_flux)
         new = wet & np.isnan(self.arrival)
         if new.any():
             if self.prev_depth is None or self.interp == "frame":
@@ -477,7 +485,7 @@ def accumulate(sph_dir, spec: GridSpec, surface: np.ndarray, settings: Settings,
 # --------------------------------------------------------------------------------------------------
 
 def building_statistics(layer, spec: GridSpec, max_depth, max_speed, arrival, building_id,
-                        ring_width: float) -> list[dict]:
+                        ring_width: float, max_flux) -> list[dict]:
     """Per bid: the flow in the ring of width ``ring_width`` (m) around the footprint (module docstring)."""
     if not ring_width > 0:
         raise CCDError("config products", f"building_ring_width={ring_width} must be positive (m)")
@@ -496,7 +504,8 @@ def building_statistics(layer, spec: GridSpec, max_depth, max_speed, arrival, bu
         i0, i1 = int(np.searchsorted(x, xmin, "left")), int(np.searchsorted(x, xmax, "right"))
         j0, j1 = int(np.searchsorted(y, ymin, "left")), int(np.searchsorted(y, ymax, "right"))
         row = {"bid": int(bid), "n_cells": 0, "max_depth_m": math.nan, "max_speed_m_s": math.nan,
-               "arrival_time_s": math.nan, "height_m": float(heights[idx].max())}
+               "arrival_time_s": math.nan, "height_m": float(heights[idx].max()),
+               "max_momentum_flux_m3_s2": math.nan}
         if collapsed is not None:
             row["collapsed"] = int(bool(np.asarray(collapsed)[idx].any()))
         if i1 > i0 and j1 > j0:
@@ -508,6 +517,7 @@ def building_statistics(layer, spec: GridSpec, max_depth, max_speed, arrival, bu
                 a = arrival[j0:j1, i0:i1][sel]
                 row.update(n_cells=int(sel.sum()), max_depth_m=float(d.max()),
                            max_speed_m_s=float(s.max()),
+                           max_momentum_flux_m3_s2=float(max_flux[j0:j1, i0:i1][sel].max()),
                            arrival_time_s=float(np.nanmin(a)) if np.isfinite(a).any() else math.nan)
         rows.append(row)
     return rows
@@ -547,6 +557,7 @@ def map_inundation(sph_dir, particles_path, elevation_path, buildings_grid_path,
     max_depth = cols.to_grid(acc.max_depth)
     max_speed = cols.to_grid(acc.max_speed)
     arrival = cols.to_grid(acc.arrival)
+    max_flux = cols.to_grid(acc.max_flux)
     inputs = [str(p) for p in (sph_dir, particles_path, elevation_path, buildings_grid_path,
                                buildings_path) if p is not None]
     hist = [h for h in (elev_hist, history_line(rule, inputs, params or {
@@ -554,7 +565,8 @@ def map_inundation(sph_dir, particles_path, elevation_path, buildings_grid_path,
         "contiguity_gap": settings.contiguity_gap, "arrival_interpolation":
         settings.arrival_interpolation, "building_ring_width": ring_width, "case": case})) if h]
     write_grid(out_grid, spec, {"max_depth": max_depth, "max_speed": max_speed,
-                                "arrival_time": arrival}, crs, history=hist,
+                                "arrival_time": arrival, "max_momentum_flux": max_flux}, crs,
+               history=hist,
                attrs={"case": case, "method": METHOD_TEXT, "wet_threshold_m": settings.wet_threshold,
                       "bin_size_m": info["bin_size"], "contiguity_gap_m": info["contiguity_gap"],
                       "arrival_interpolation": settings.arrival_interpolation,
@@ -566,7 +578,10 @@ def map_inundation(sph_dir, particles_path, elevation_path, buildings_grid_path,
                    "max_speed": {"comment": "maximum over the frames where depth > wet_threshold; 0 "
                                             "where never wet"},
                    "arrival_time": {"comment": "NaN where the depth never exceeds wet_threshold",
-                                    "wet_threshold_m": settings.wet_threshold}})
+                                    "wet_threshold_m": settings.wet_threshold},
+                   "max_momentum_flux": {"comment": "maximum over the wet frames of depth x speed^2 "
+                                                    "(FEMA P-646 drag force scale); 0 where never "
+                                                    "wet"}})
     wet = np.isfinite(arrival)
     log.info("%s: wet vertices %d of %d; max depth %.3g m, max speed %.3g m/s, arrival %s",
              case or out_grid, int(wet.sum()), wet.size, float(max_depth.max()),
@@ -576,7 +591,8 @@ def map_inundation(sph_dir, particles_path, elevation_path, buildings_grid_path,
         layer = read_buildings(buildings_path)
         bid_grid = read_grid(buildings_grid_path, ["building_id"])["building_id"].values \
             if buildings_grid_path is not None else np.full((spec.ny, spec.nx), -1)
-        rows = building_statistics(layer, spec, max_depth, max_speed, arrival, bid_grid, ring_width)
+        rows = building_statistics(layer, spec, max_depth, max_speed, arrival, bid_grid, ring_width,
+                                   max_flux)
         write_building_csv(out_buildings, rows)
         info["buildings"] = len(rows)
         log.info("%d buildings: %d with a wet ring", len(rows),

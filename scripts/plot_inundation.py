@@ -41,6 +41,7 @@ QUANTITIES = {  # layer -> (title, units, colour map, colour bar label)
     "max_depth": ("maximum inundation depth", "m", "Blues", "depth"),
     "max_speed": ("maximum flow speed", "m s-1", "viridis", "speed"),
     "arrival_time": ("arrival time", "s", "plasma_r", "arrival time"),
+    "max_momentum_flux": ("maximum momentum flux", "m3 s-2", "magma_r", "depth x speed^2"),
 }
 DIFFERENCES = {
     "max_depth_difference": ("maximum depth, damaged - intact", "m"),
@@ -142,7 +143,8 @@ def _robust_max(values, percentile=None) -> float:
 
 def plot_maps(inundation_paths: dict, buildings_paths: dict, out_png, elevation_path=None,
               history: str = "") -> Path:
-    """Max depth, max speed and arrival time of each case (rows) with building outlines."""
+    """Max depth, max speed, arrival time and max momentum flux of each case (rows) with building
+    outlines."""
     cases = [c for c in CASES if c in inundation_paths] + [c for c in inundation_paths if c not in CASES]
     grids = {c: read_grid(inundation_paths[c], list(QUANTITIES)) for c in cases}
     specs = {c: g.attrs["grid_spec"] for c, g in grids.items()}
@@ -170,7 +172,8 @@ def plot_maps(inundation_paths: dict, buildings_paths: dict, out_png, elevation_
     height = extent[3] - extent[2]
     panel_w = 4.0
     panel_h = panel_w * height / width + 0.5
-    fig, axes = plt.subplots(len(cases), 3, figsize=(3 * panel_w + 0.6, len(cases) * panel_h + 0.6),
+    ncol = len(QUANTITIES)
+    fig, axes = plt.subplots(len(cases), ncol, figsize=(ncol * panel_w + 0.6, len(cases) * panel_h + 0.6),
                              squeeze=False, sharex=True, sharey=True)
     for r, c in enumerate(cases):
         g = grids[c]

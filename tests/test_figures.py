@@ -94,7 +94,8 @@ def city(tmp_path_factory):
         arrival = np.where(wet, np.clip((2030.0 - (yy + Y0)) / (2.0 if case == "intact" else 2.5), 0, None),
                            np.nan)
         grids[case] = write_grid(d / f"inundation_{case}.nc", SPEC,
-                                 {"max_depth": depth, "max_speed": speed, "arrival_time": arrival},
+                                 {"max_depth": depth, "max_speed": speed, "arrival_time": arrival,
+                                  "max_momentum_flux": depth * speed ** 2},
                                  CRS, history="test")
     diff = compare_cases(grids["intact"], grids["damaged"], d / "inundation_difference.nc")
     gauges = {}
@@ -252,7 +253,8 @@ def test_inundation_maps(city, tmp_path):
 def test_inundation_maps_refuse_different_grids(city, tmp_path):
     other = GridSpec(X0, Y0, 1.0, 31, 41)
     z = np.zeros((other.ny, other.nx))
-    bad = write_grid(tmp_path / "bad.nc", other, {"max_depth": z, "max_speed": z, "arrival_time": z},
+    bad = write_grid(tmp_path / "bad.nc", other, {"max_depth": z, "max_speed": z, "arrival_time": z,
+                                                   "max_momentum_flux": z},
                      CRS, history="test")
     with pytest.raises(CCDError, match="differs from the intact case"):
         plot_maps({"intact": city.grids["intact"], "damaged": bad}, city.buildings, tmp_path / "x.png")

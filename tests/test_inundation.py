@@ -277,6 +277,10 @@ def test_moving_front_arrival_max_depth_and_speed(tmp_path, mode):
     assert np.all(dmax[~reached] == 0)
     np.testing.assert_allclose(smax[reached], math.hypot(U, vy), rtol=1e-6)
     assert np.all(smax[~reached] == 0)
+    # momentum flux d u^2: 2 layers (4 m) at |(U, vy)| = 2.5 m/s -> 25 m3/s2 wherever it came
+    fmax = ds["max_momentum_flux"].values[5]
+    np.testing.assert_allclose(fmax[reached], 2 * S * (U ** 2 + vy ** 2), rtol=1e-5)
+    assert np.all(fmax[~reached] == 0)
 
 
 def test_output_grid_contract(tmp_path):
@@ -289,7 +293,7 @@ def test_output_grid_contract(tmp_path):
     elev = read_grid(base[0])
     assert ds.attrs["grid_spec"] == elev.attrs["grid_spec"]
     assert ds.attrs["crs"].equals(resolve_crs(CRS))
-    for name in ("max_depth", "max_speed", "arrival_time"):
+    for name in ("max_depth", "max_speed", "arrival_time", "max_momentum_flux"):
         v = ds[name]
         assert v.dtype == np.float32
         assert (v.attrs["units"], v.attrs["long_name"]) == GRID_LAYERS[name]
@@ -344,6 +348,7 @@ def test_building_ring_statistics(tmp_path):
     assert int(a["n_cells"]) == 50
     assert float(a["max_depth_m"]) == pytest.approx(4.0, rel=1e-6)
     assert float(a["max_speed_m_s"]) == pytest.approx(0.5, rel=1e-6)
+    assert float(a["max_momentum_flux_m3_s2"]) == pytest.approx(4.0 * 0.5 ** 2, rel=1e-5)
     assert float(a["arrival_time_s"]) == 0.0
     assert int(b["n_cells"]) > 0 and float(b["max_depth_m"]) == 0.0 and b["arrival_time_s"] == ""
     assert c["arrival_time_s"] == "" and float(c["max_speed_m_s"]) == 0.0
@@ -398,15 +403,19 @@ def test_difference_layer_damaged_minus_intact(tmp_path):
     spec = GridSpec(X0, Y0, 1.0, 4, 3)
     nan = np.nan
     intact = {"max_depth": np.full((3, 4), 1.0), "max_speed": np.full((3, 4), 2.0),
-              "arrival_time": np.array([[5, 6, nan, nan]] * 3, float)}
+              "arrival_time": np.array([[5, 6, nan, nan]] * 3, float),
+              "max_momentum_flux": np.full((3, 4), 4.0)}
     damaged = {"max_depth": np.full((3, 4), 1.5), "max_speed": np.full((3, 4), 1.0),
-               "arrival_time": np.array([[4, nan, 7, nan]] * 3, float)}
+               "arrival_time": np.array([[4, nan, 7, nan]] * 3, float),
+               "max_momentum_flux": np.full((3, 4), 1.5)}
     pi = write_grid(tmp_path / "inundation_intact.nc", spec, intact, CRS, history="t")
     pd = write_grid(tmp_path / "inundation_damaged.nc", spec, damaged, CRS, history="t")
     compare_cases(pi, pd, tmp_path / "diff.nc")
     ds = read_grid(tmp_path / "diff.nc")
     np.testing.assert_allclose(ds["max_depth_difference"].values, 0.5)
     np.testing.assert_allclose(ds["max_speed_difference"].values, -1.0)
+    np.testing.assert_allclose(ds["max_momentum_flux_difference"].values, -2.5)
+    assert ds["max_momentum_flux_difference"].attrs["units"] == "m3 s-2"
     a = ds["arrival_time_difference"].values[0]
     assert a[0] == -1.0 and np.all(np.isnan(a[1:]))
     np.testing.assert_array_equal(ds["wet_change"].values[0], [0, -1, 1, 0])
@@ -446,7 +455,8 @@ def test_building_table_carries_collapse_flag(tmp_path):
     depth = np.zeros((11, 11))
     depth[:, 1] = 1.5                     # water only along x = 1001 (in the ring of the left part)
     bid = np.full((11, 11), -1)
-    rows = building_statistics(layer, spec, depth, depth, np.where(depth > 0, 3.0, np.nan), bid, 2.0)
+    rows = building_statistics(layer, spec, depth, depth, np.where(depth > 0, 3.0, np.nan), bid, 2.0,
+                               depth ** 3)
     assert len(rows) == 1
     r = rows[0]
     assert (r["bid"], r["collapsed"], r["height_m"]) == (7, 1, 5.0)
@@ -459,4 +469,5 @@ def test_building_table_carries_collapse_flag(tmp_path):
     assert not shapely.contains_xy(ring, 1005.0, 2003.0)
     write_building_csv(tmp_path / "b.csv", rows)
     head = (tmp_path / "b.csv").read_text().splitlines()[0]
-    assert head == "bid,n_cells,max_depth_m,max_speed_m_s,arrival_time_s,height_m,collapsed"
+    assert head == ("bid,n_cells,max_depth_m,max_speed_m_s,arrival_time_s,height_m,"
+                    "max_momentum_flux_m3_s2,collapsed")

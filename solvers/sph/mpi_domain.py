@@ -226,6 +226,8 @@ class KDTreeDomain:
         self._move(state)
         c = self._fluid_counts()
         self.imbalance = float(c.max() / c.mean()) if c.mean() > 0 else 1.0
+        if self.imbalance <= self.rebalance_threshold:
+            self._trigger = self.rebalance_threshold  # balanced again: the plain rule holds
         if self.imbalance > self._trigger:
             before = self.imbalance
             f, w = self._weights(state)

@@ -11,6 +11,7 @@ Modes:
                               checking after every step: every particle owned exactly once, count
                               and total mass conserved; every few steps: halos complete (every
                               particle within 2h + skin of an own particle is held)
+``trigger FILE``              a raised rebuild trigger falls back to the threshold once balanced
 ``edge``                      a particle exactly 2h (and one exactly at the halo radius) from the
                               neighbour's edge is sent as a halo, one just beyond is not
 ``fail``                      rank 1 raises while rank 0 waits in a collective (must abort, no hang)
@@ -80,7 +81,6 @@ def _check(cond, msg):
 def invariants(path, steps):
     from scipy.spatial import cKDTree
 
-    from solvers.sph import kdtree
     from solvers.sph.mpi_domain import KDTreeDomain
     from solvers.sph.solver import Simulation
 
@@ -91,16 +91,8 @@ def invariants(path, steps):
     s = sim.state
     n_total = int(dom.allreduce([s.n], "sum")[0])
     m_total = float(dom.allreduce([s.mass.sum()], "sum")[0])
-    # deliberately unbalanced: cuts across x every centimetre from the column's back wall, so the
-    # last rank owns all but a few lattice columns of the water
-    n = dom.size
-    cuts = 0.01 * np.arange(1, n)
-    inf = np.inf
-    edges = np.concatenate([[-inf], cuts, [inf]])
-    boxes = np.array([[edges[r], edges[r + 1], -inf, inf] for r in range(n)])
-    k = np.arange(n - 1)
-    dom.tree = kdtree.KDTree(np.zeros(n - 1, np.int64), cuts, -1 - k,
-                             np.where(k + 1 < n - 1, k + 1, -n), boxes, n)
+    # deliberately unbalanced: cuts across x every centimetre from the column's back wall
+    dom.tree = _skewed_tree(dom.size)
     dom._move(s, everything=True)  # a new tree: boundary particles change owner too
     c = dom._fluid_counts()
     skew = float(c.max() / c.mean())
@@ -149,6 +141,44 @@ def invariants(path, steps):
         print(f"OK invariants ranks={dom.size} steps={steps} skew={skew:.3f} "
               f"after_rebuild={rebuilt_imbalance:.4f} rebuilds={dom.rebuilds} "
               f"halo_checks={halo_checks} final_imbalance={dom.imbalance:.4f}", flush=True)
+
+
+def _skewed_tree(n):
+    """Cuts across x every centimetre: the last rank owns all but a few lattice columns."""
+    from solvers.sph import kdtree
+
+    cuts = 0.01 * np.arange(1, n)
+    inf = np.inf
+    edges = np.concatenate([[-inf], cuts, [inf]])
+    boxes = np.array([[edges[r], edges[r + 1], -inf, inf] for r in range(n)])
+    k = np.arange(n - 1)
+    return kdtree.KDTree(np.zeros(n - 1, np.int64), cuts, -1 - k,
+                         np.where(k + 1 < n - 1, k + 1, -n), boxes, n)
+
+
+def trigger(path):
+    """A raised rebuild trigger (left by a rebuild that could not balance) falls back to the
+    threshold as soon as the ranks are balanced, so a later skew is rebuilt at the plain rule."""
+    from solvers.sph.mpi_domain import KDTreeDomain
+    from solvers.sph.solver import Simulation
+
+    dom = KDTreeDomain(rebalance_threshold=1.1)
+    sim = Simulation.from_particle_file(path, domain=dom)
+    s = sim.state
+    _check(dom.imbalance <= 1.1 and dom._trigger == 1.1, "the start is balanced")
+    dom._trigger = 5.0                       # as after a rebuild that could not get below 1.1
+    dom.migrate(s)
+    _check(dom._trigger == 1.1, f"trigger {dom._trigger} did not fall back when balanced")
+    dom.tree = _skewed_tree(dom.size)
+    dom._move(s, everything=True)
+    c = dom._fluid_counts()
+    skew = float(c.max() / c.mean())
+    _check(1.1 < skew < 5.0, f"skew {skew} must lie between the threshold and the old trigger")
+    dom.migrate(s)
+    _check(dom.rebuilds == 1 and dom.imbalance <= 1.1,
+           f"rebuilds {dom.rebuilds}, imbalance {dom.imbalance} after a skew of {skew}")
+    if dom.is_root:
+        print(f"OK trigger ranks={dom.size} skew={skew:.3f} after={dom.imbalance:.4f}", flush=True)
 
 
 def edge():
@@ -204,6 +234,8 @@ if __name__ == "__main__":
         invariants(sys.argv[2], int(sys.argv[3]))
     elif mode == "edge":
         edge()
+    elif mode == "trigger":
+        trigger(sys.argv[2])
     elif mode == "fail":
         fail()
     else:

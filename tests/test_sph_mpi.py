@@ -165,6 +165,16 @@ def test_invariants_rebalance_and_halos(case):
 
 @needs_mpi
 @pytest.mark.timeout(120)
+def test_rebuild_trigger_falls_back_once_balanced(case):
+    d, path = case
+    r = _run([str(DRIVER), "trigger", str(path)], n=2)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    assert "OK trigger ranks=2" in r.stdout
+    print(r.stdout.strip())
+
+
+@needs_mpi
+@pytest.mark.timeout(120)
 def test_halo_at_exactly_2h_from_edge():
     r = _run([str(DRIVER), "edge"], n=2)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]

@@ -40,7 +40,8 @@ density, the convention of DualSPHysics), their density hydrostatic,
 ``rho = rho0 (1 + rho0 g (eta_c - z) / B)^(1/7)`` with ``B = c0^2 rho0 / 7`` (Tait, gamma = 7), and
 their velocity ``tsunami.initial_velocity``. ``c0`` is 10 x the largest speed the water can reach,
 ``sqrt(|v0|^2 + 2 g F)`` with ``F`` the fall from the highest fluid particle to the lowest particle
-(:func:`solvers.sph.params.estimate_c0`, the solver's own check), unless configured. Boundary particles have ``rho0``, mass ``rho0 s^3``, v = 0.
+(:func:`solvers.sph.params.c0_for`, the bound the solver checks), unless configured. Boundary
+particles have ``rho0``, mass ``rho0 s^3``, v = 0.
 
 Trimming (``tsunami.trim``). With rule ``head`` boundary particles above the head level
 ``z_head = max(eta) + head_factor (D + |v0|^2 / 2g)`` are left out: no water gets there (the
@@ -65,7 +66,7 @@ from ccd.errors import CCDError
 from ccd.grid import GridSpec, read_grid
 from ccd.provenance import history_line
 from scripts.rasterise_buildings import rasterise_polygons
-from solvers.sph.params import estimate_c0
+from solvers.sph.params import c0_for
 from solvers.sph.particle_file import BOUNDARY, FLUID, boundary_layers_needed, write_particle_file
 
 log = logging.getLogger("build_particles")
@@ -370,7 +371,6 @@ def generate_particles(spec: GridSpec, elevation, building_height, st: Settings,
     eta_max = float(eta[wet].max())
     v0 = np.asarray(st.velocity, float)
     speed = float(np.linalg.norm(v0))
-    c0 = float(st.c0) if st.c0 else 10.0 * max(speed, math.sqrt(2 * st.gravity * depth))
     z_head = eta_max + st.head_factor * (depth + speed ** 2 / (2 * st.gravity))
     k_head = int(math.floor(z_head / s + 1e-9))
 
@@ -391,6 +391,16 @@ def generate_particles(spec: GridSpec, elevation, building_height, st: Settings,
     n_trimmed = int((Kp - kmin + 1).sum() - nb_col.sum())
     nf_col = np.where(wet, k1 - k0 + 1, 0)
     nb, nf = int(nb_col.sum()), int(nf_col.sum())
+    if st.c0:
+        c0 = float(st.c0)
+    else:
+        # the solver's bound (solvers.sph.params): |v0|^2 + 2 g x the fall from the highest fluid
+        # particle to the lowest particle (particle z = k s), so water running downhill stays
+        # below Mach 0.1
+        z_low = s * min(int(kmin[nb_col > 0].min()) if nb else np.iinfo(np.int64).max,
+                        int(k0[wet].min()))
+        c0 = max(10.0 * max(speed, math.sqrt(2 * st.gravity * depth)),
+                 c0_for(speed ** 2, s * int(k1[wet].max()) - z_low, st.gravity))
     n = nb + nf
 
     arrays = {k: np.zeros(n, np.float64) for k in ("x", "y", "z", "vx", "vy", "vz", "rho", "mass")}
@@ -398,21 +408,13 @@ def generate_particles(spec: GridSpec, elevation, building_height, st: Settings,
     boff = (np.cumsum(nb_col.ravel()) - nb_col.ravel()).reshape(nb_col.shape)
     _fill_boundary(xs, ys, s, kmin, kmax, Gp, M, side, boff, arrays["x"], arrays["y"], arrays["z"], part)
     foff = nb + (np.cumsum(nf_col.ravel()) - nf_col.ravel()).reshape(nf_col.shape)
-    k_top = np.where(wet, k1, k0 - 1)
-    _fill_fluid(lat.x, lat.y, s, k0, k_top, eta, foff, 7.0 * st.gravity / c0 ** 2, st.rho0,
-                arrays["x"], arrays["y"], arrays["z"], arrays["rho"])
+    _fill_fluid(lat.x, lat.y, s, k0, np.where(wet, k1, k0 - 1), eta, foff, 7.0 * st.gravity / c0 ** 2,
+                st.rho0, arrays["x"], arrays["y"], arrays["z"], arrays["rho"])
     arrays["rho"][:nb] = st.rho0
     arrays["mass"][:] = st.rho0 * s ** 3
     for a, v in zip(("vx", "vy", "vz"), v0):
         arrays[a][nb:] = v
     arrays["kind"] = np.concatenate([np.full(nb, BOUNDARY, np.int8), np.full(nf, FLUID, np.int8)])
-    if not st.c0:
-        # the solver's bound (energy: |v0|^2 + 2 g x the fall from the highest fluid particle to the
-        # lowest particle), so that water running downhill stays below Mach 0.1; the fluid
-        # densities are filled again with it
-        c0 = max(c0, estimate_c0(arrays, (0.0, 0.0, -st.gravity)))
-        _fill_fluid(lat.x, lat.y, s, k0, k_top, eta, foff, 7.0 * st.gravity / c0 ** 2, st.rho0,
-                    arrays["x"], arrays["y"], arrays["z"], arrays["rho"])
     arrays["part"] = part
 
     counts = {("fluid", "all"): nf}

@@ -50,8 +50,8 @@ Method (a contract: the gauges, the difference layer and the figures rely on it)
    netCDF ``_FillValue``). ``max_momentum_flux`` is the maximum over the wet frames of ``d u^2``
    (``u`` the column's speed): the quantity the hydrodynamic force on a structure per unit width
    scales with (FEMA P-646, 2019: F = rho C_d B (h u^2)_max / 2), which peaks neither where the
-   water is deepest nor where it is fastest. Values are sampled at the frame times only: a peak between two frames is
-   not seen, so choose the frame interval accordingly.
+   water is deepest nor where it is fastest. Values are sampled at the frame times only: a peak
+   between two frames is not seen, so choose the frame interval accordingly.
 
 Buildings. For each building (``bid``; the parts of a multi-part building together) the ring of width
 ``w`` (``building_ring_width``) around its footprint is ``buffer(w) - footprint``; the statistics are

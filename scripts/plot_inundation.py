@@ -30,9 +30,9 @@ from matplotlib.patches import Patch  # noqa: E402
 
 from ccd.atomic import atomic_path  # noqa: E402
 from ccd.errors import CCDError  # noqa: E402
-from scripts._common import read_csv_rows  # noqa: E402
 from ccd.grid import read_grid  # noqa: E402
 from ccd.shape import read_buildings  # noqa: E402
+from scripts._common import read_csv_rows  # noqa: E402
 
 log = logging.getLogger("plot_inundation")
 

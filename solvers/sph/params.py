@@ -91,6 +91,12 @@ class SPHParams:
         return cls(**d)
 
 
+def c0_for(speed2: float, fall: float, g: float = 9.81, factor: float = 10.0) -> float:
+    """``factor`` x the largest speed water can reach (m s-1): starting at ``sqrt(speed2)`` and
+    falling ``fall`` m under gravity ``g`` (energy conservation), sqrt(speed2 + 2 g fall)."""
+    return factor * math.sqrt(float(speed2) + 2.0 * g * max(float(fall), 0.0))
+
+
 def estimate_c0(arrays: dict, gravity=(0.0, 0.0, -9.81), factor: float = 10.0) -> float:
     """c0 = factor x the largest speed the input can reach: sqrt(max|v0|^2 + 2 g H), H the height of
     the highest fluid particle above the lowest particle (the largest fall, energy conservation)."""
@@ -103,4 +109,4 @@ def estimate_c0(arrays: dict, gravity=(0.0, 0.0, -9.81), factor: float = 10.0) -
           + np.asarray(arrays["vz"]) ** 2)[fluid].max()
     g = math.sqrt(sum(float(c) ** 2 for c in gravity))
     fall = float(np.max(np.asarray(arrays["z"])[fluid]) - np.min(arrays["z"]))
-    return factor * math.sqrt(float(v2) + 2.0 * g * max(fall, 0.0))
+    return c0_for(v2, fall, g, factor)

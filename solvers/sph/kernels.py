@@ -1,39 +1,27 @@
-"""Numba kernels of the weakly compressible SPH solver (pure functions over contiguous SoA arrays).
+"""Numba loops of the weakly compressible SPH solver (pure functions over contiguous SoA arrays).
+
+The formulas (kernel, equation of state, every pair term) live in :mod:`solvers.sph.physics` and are
+compiled inline into these loops; this module holds the loops themselves: the cell sort, the rate
+loop, the predictor-corrector, the reductions and the probe sums.
 
 Conventions: SI units, z up; 2D runs live in the x-z plane with ``y == 0`` for every particle, so the
 same 3D loops serve both (the y extent of the cell grid is one cell). ``kind`` is 0 fluid, 1 boundary;
-``halo`` is 1 for ghost copies received from another rank (issue 7): they are sources in the sums,
-never targets, and are not integrated.
+``halo`` is 1 for ghost copies received from another rank: they are sources in the sums, never
+targets, and are not integrated.
 
-Smoothing function: the cubic spline of Monaghan & Lattanzio (1985), support 2h,
+The study's equations (2.3), (2.5) are evaluated in the standard form of Monaghan (1994) and Lo & Shao
+(2002) (see :mod:`solvers.sph.physics` for each term and its source)::
 
-    W(q) = sigma * (1 - 1.5 q^2 + 0.75 q^3)   for 0 <= q < 1
-           sigma * 0.25 (2 - q)^3             for 1 <= q < 2,     q = r / h,
-    sigma = 10 / (7 pi h^2) in 2D,  1 / (pi h^3) in 3D.
-
-Every pair term is written with F_ab = W'(r) / r (<= 0), so that grad_a W_ab = x_ab F_ab with
-x_ab = x_a - x_b. The study's equations (2.3), (2.5) are evaluated in the standard form of Monaghan
-(1994) and Lo & Shao (2002)::
-
-    dv_a/dt   = - sum_b m_b (p_a/rho_a^2 + p_b/rho_b^2) grad_a W_ab
+    dv_a/dt   = - sum_b m_b (p_a/rho_a^2 + p_b/rho_b^2 + Pi_ab) grad_a W_ab
                 + g
                 + sum_b m_b 4 nu (x_ab . grad_a W_ab) / ((rho_a + rho_b)(|x_ab|^2 + eta^2)) v_ab
-    drho_a/dt = sum_b m_b v_ab . grad_a W_ab
+    drho_a/dt = sum_b m_b v_ab . grad_a W_ab  [+ delta-SPH density diffusion]
 
 (the study prints the viscous numerator as ``(v^b - v^a)_j W_,j``; that is dimensionally a rate too
-many, and Lo & Shao's term, which the study cites, has ``(x^b - x^a)_j W_,j``; eta^2 = 0.01 h^2 keeps
-it finite). Terms beyond the study (named options, defaults in :mod:`solvers.sph.params`):
-
-* density diffusion (delta-SPH) between fluid particles, Molteni & Colagrossi (2009) (``dd_mode`` 1)
-  or with the hydrostatic correction of Fourtakas et al. (2019) (``dd_mode`` 2, its rho^H_ab
-  linearised: rho0 g z_ab / c0^2, exact to (rho0 g 2h / B)/gamma < 1e-3 relative)::
-
-      drho_a/dt += 2 delta h c0 sum_b (rho_b - rho_a - rho^H_ab) (-F_ab) m_b / rho_b
-
-* Monaghan (1992) artificial viscosity with coefficient ``alpha`` (c_ab = c0).
-
-XSPH (Monaghan 1989): dx_a/dt = v_a + eps sum_b (m_b / rho_ab) (v_b - v_a) W_ab over fluid neighbours,
-rho_ab = (rho_a + rho_b) / 2.
+many, and Lo & Shao's term, which the study cites, has ``(x^b - x^a)_j W_,j``). Terms beyond the study
+are named options (defaults in :mod:`solvers.sph.params`): Monaghan (1992) artificial viscosity
+``Pi_ab``, density diffusion of Molteni & Colagrossi (2009) or Fourtakas et al. (2019), between fluid
+particles. XSPH (Monaghan 1989) over fluid neighbours.
 """
 
 from __future__ import annotations
@@ -43,40 +31,20 @@ import math
 import numpy as np
 from numba import njit, prange
 
-FLUID, BOUNDARY = 0, 1
-# "fastmath where safe": reassociation, contraction, reciprocal and fast functions, but never the
-# no-NaN/no-Inf assumptions, so a NaN produced in a step reaches the checks instead of being
-# optimised away.
-FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
-
-
-def kernel_sigma(h: float, dim: int) -> float:
-    """Normalisation of the cubic spline (m^-dim)."""
-    if dim == 2:
-        return 10.0 / (7.0 * math.pi * h * h)
-    return 1.0 / (math.pi * h ** 3)
+from . import physics as P
+from .physics import BOUNDARY, FASTMATH, FLUID, kernel_sigma  # noqa: F401  (re-exported)
 
 
 @njit(cache=True)
 def cubic_w(q, sigma):
-    """W(q) for a scalar q = r/h (used by probes and tests)."""
-    if q < 1.0:
-        return sigma * (1.0 - 1.5 * q * q + 0.75 * q * q * q)
-    if q < 2.0:
-        t = 2.0 - q
-        return sigma * 0.25 * t * t * t
-    return 0.0
+    """W(q) for a scalar q = r/h (m^-dim; used by probes and tests)."""
+    return sigma * P.cubic_w(q)
 
 
 @njit(cache=True)
 def cubic_dwdq(q, sigma):
     """dW/dq for a scalar q (used by tests)."""
-    if q < 1.0:
-        return sigma * (-3.0 * q + 2.25 * q * q)
-    if q < 2.0:
-        t = 2.0 - q
-        return -sigma * 0.75 * t * t
-    return 0.0
+    return sigma * P.cubic_dwdq(q)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -161,17 +129,10 @@ def gather_i4(src, perm, dst):
 
 @njit(cache=True, parallel=True, fastmath=FASTMATH)
 def tait_pr2(rho, rho0, b_coef, gamma, pr2):
-    """p / rho^2 with Tait's equation (2.6): p = B ((rho/rho0)^gamma - 1), B = c0^2 rho0 / gamma."""
+    """p / rho^2 of every particle with Tait's equation (2.6), :func:`solvers.sph.physics.tait_pr2`."""
     inv = 1.0 / rho0
-    if gamma == 7.0:
-        for i in prange(rho.shape[0]):
-            r = rho[i] * inv
-            r2 = r * r
-            r7 = r2 * r2 * r2 * r
-            pr2[i] = b_coef * (r7 - 1.0) / (rho[i] * rho[i])
-    else:
-        for i in prange(rho.shape[0]):
-            pr2[i] = b_coef * ((rho[i] * inv) ** gamma - 1.0) / (rho[i] * rho[i])
+    for i in prange(rho.shape[0]):
+        pr2[i] = P.tait_pr2(rho[i], inv, b_coef, gamma)
 
 
 def tait_pressure(rho, rho0, b_coef, gamma):
@@ -197,13 +158,13 @@ def _boundary_rates(i, drho_i, drho, ax, ay, az, xsx, xsy, xsz):
 
 @njit(cache=True, parallel=True, fastmath=FASTMATH)
 def compute_rates(x, y, z, vx, vy, vz, rho, pr2, mass, kind, halo,
-                  cell, cell_start, fluid_before, near_fluid, ncx, ncy, ncz, reach,
-                  h, sigma, nu, eps_xsph, alpha, c0, dd_mode, dd_delta, rho0, gx, gy, gz,
+                  cell, cell_start, fluid_before, near_fluid, ncx, ncy, ncz, reach, C,
                   ax, ay, az, drho, xsx, xsy, xsz):
     """Rates of every held non-halo particle, gathered over its neighbours (threads over blocks of
-    particles).
+    particles); ``C`` is the scheme's :class:`~solvers.sph.physics.RateConstants`.
 
-    Fluid: acceleration (a*), density rate (drho), XSPH velocity correction eps * sum(...) (xs*).
+    Fluid: acceleration (a*), density rate (drho), XSPH velocity correction eps * sum(...) (xs*),
+    composed of the terms of :mod:`solvers.sph.physics`.
     Boundary (dynamic, Crespo et al. 2007): density rate only; acceleration and XSPH are zero.
     Sums run over all held particles (own and halo) in the cells within ``reach`` of the target's.
 
@@ -213,14 +174,9 @@ def compute_rates(x, y, z, vx, vy, vz, rho, pr2, mass, kind, halo,
     Evaluating every candidate branch-free and vectorised is slower still: rows are short.)
     """
     n = x.shape[0]
-    h4 = 4.0 * h * h
-    inv_h = 1.0 / h
-    sdw = sigma * inv_h              # dW/dr = sdw * dW/dq(q) / sigma
-    eta2 = 0.01 * h * h
-    nu4 = 4.0 * nu
-    dd_c = 2.0 * dd_delta * h * c0 if dd_mode != 0 else 0.0
-    dd_hyd = rho0 * math.sqrt(gx * gx + gy * gy + gz * gz) / (c0 * c0) if dd_mode == 2 else 0.0
-    ac = alpha * c0 * h * 2.0        # Pi_ab = -alpha c0 mu_ab / rho_ab, mu_ab = h v.x / (r^2 + eta^2)
+    h4 = C.h4
+    inv_h = C.inv_h
+    sdw = C.sdw
     nblocks = (n + BLOCK - 1) // BLOCK
     for b in prange(nblocks):
         buf0 = np.empty(NBUF, np.int32)
@@ -268,8 +224,8 @@ def compute_rates(x, y, z, vx, vy, vz, rho, pr2, mass, kind, halo,
                         buf[m] = j
                         m += 1 if (r2 < h4 and r2 > 0.0) else 0
             if not is_fluid:
-                # dynamic boundary particle: v_i = 0, only continuity; boundary neighbours have
-                # v = 0 and add exactly nothing
+                # dynamic boundary particle: v_a = 0, only continuity (2.5); boundary neighbours
+                # have v = 0 and add exactly nothing
                 d = 0.0
                 for k in range(m):
                     j = buf[k]
@@ -277,10 +233,8 @@ def compute_rates(x, y, z, vx, vy, vz, rho, pr2, mass, kind, halo,
                     dy = yi - y[j]
                     dz = zi - z[j]
                     r = math.sqrt(dx * dx + dy * dy + dz * dz)
-                    q = r * inv_h
-                    tq = 2.0 - q
-                    dw = (-3.0 * q + 2.25 * q * q) if q < 1.0 else (-0.75 * tq * tq)
-                    d -= mass[j] * (vx[j] * dx + vy[j] * dy + vz[j] * dz) * (dw / r)
+                    dw = P.cubic_dwdq(r * inv_h)
+                    d += P.continuity(mass[j] * (dw / r), -(vx[j] * dx + vy[j] * dy + vz[j] * dz))
                 _boundary_rates(i, sdw * d, drho, ax, ay, az, xsx, xsy, xsz)
                 continue
             vxi = vx[i]
@@ -303,49 +257,40 @@ def compute_rates(x, y, z, vx, vy, vz, rho, pr2, mass, kind, halo,
                 dz = zi - z[j]
                 r2 = dx * dx + dy * dy + dz * dz
                 r = math.sqrt(r2)
-                q = r * inv_h
-                tq = 2.0 - q
-                near = q < 1.0
-                dw = (-3.0 * q + 2.25 * q * q) if near else (-0.75 * tq * tq)
-                w = (1.0 - 1.5 * q * q + 0.75 * q * q * q) if near else (0.25 * tq * tq * tq)
+                w, dw = P.cubic_w_dwdq_inside(r * inv_h)
                 mj = mass[j]
                 rhoj = rho[j]
-                rsum = rhoi + rhoj
-                r2e = r2 + eta2
-                # one division for the four reciprocals 1/r, 1/(r2e rsum), 1/rsum, 1/rhoj
-                a1 = r * r2e
-                a2 = rsum * rhoj
-                inv = 1.0 / (a1 * a2)
-                f = sdw * dw * inv * r2e * a2
-                inv_r2e = inv * r * rhoj
+                inv_r, inv_r2e_rsum, inv_rsum, inv_rhoj = P.pair_reciprocals(
+                    r, r2 + C.eta2, rhoi + rhoj, rhoj)
                 vxij = vxi - vx[j]
                 vyij = vyi - vy[j]
                 vzij = vzi - vz[j]
                 vdx = vxij * dx + vyij * dy + vzij * dz
-                mf = mj * f
-                # pressure (2.3, first term) and, if alpha > 0, Monaghan's artificial viscosity;
-                # Lo & Shao laminar viscosity (2.3, last term)
-                cp = -mf * (pri + pr2[j] - ac * min(vdx, 0.0) * inv_r2e)
-                cv = mf * nu4 * r2 * inv_r2e
+                mf = mj * (sdw * dw * inv_r)
+                # pressure (2.3, first term) with Monaghan's artificial viscosity inside (0 when
+                # alpha = 0), Lo & Shao laminar viscosity (2.3, last term)
+                cp = P.momentum_pressure(mf, pri, pr2[j], P.monaghan_pi(C.ac, vdx, inv_r2e_rsum))
+                cv = P.lo_shao_viscosity(mf, C.nu4, r2, inv_r2e_rsum)
                 sax += cp * dx + cv * vxij
                 say += cp * dy + cv * vyij
                 saz += cp * dz + cv * vzij
-                # continuity (2.5)
-                sd += mf * vdx
+                sd += P.continuity(mf, vdx)
                 # XSPH and density diffusion between fluid particles only
                 isf = 1.0 if kind[j] == FLUID else 0.0
-                cw = isf * 2.0 * mj * w * (inv * a1 * rhoj)
+                cw = isf * P.xsph_weight(mj, w, inv_rsum)
                 sxx -= cw * vxij
                 sxy -= cw * vyij
                 sxz -= cw * vzij
-                sdd -= isf * (rhoj - rhoi - dd_hyd * (zi - z[j])) * mf * (inv * a1 * rsum)
-            ax[i] = sax + gx
-            ay[i] = say + gy
-            az[i] = saz + gz
-            drho[i] = sd + dd_c * sdd
-            xsx[i] = eps_xsph * sigma * sxx
-            xsy[i] = eps_xsph * sigma * sxy
-            xsz[i] = eps_xsph * sigma * sxz
+                sdd += isf * P.density_diffusion(rhoi, rhoj,
+                                                 P.fourtakas_hydrostatic(C.dd_hyd, zi - z[j]),
+                                                 mf, inv_rhoj)
+            ax[i] = sax + C.gx
+            ay[i] = say + C.gy
+            az[i] = saz + C.gz
+            drho[i] = sd + C.dd_c * sdd
+            xsx[i] = C.eps_xsph * C.sigma * sxx
+            xsy[i] = C.eps_xsph * C.sigma * sxy
+            xsz[i] = C.eps_xsph * C.sigma * sxz
 
 
 # ----------------------------------------------------------------------------------------------

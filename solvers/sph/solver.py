@@ -28,6 +28,7 @@ import numba
 import numpy as np
 
 from . import kernels as K
+from . import physics as P
 from .domain import SerialDomain
 from .params import DENSITY_DIFFUSION, SPHParams, estimate_c0
 from .state import ParticleState, Workspace
@@ -71,6 +72,8 @@ class Simulation:
         self.max_speed = p.max_speed if p.max_speed is not None else self.c0
         self.dd_mode = DENSITY_DIFFUSION[p.density_diffusion]
         self.rho_floor_b = self.rho0 if p.boundary_rho_floor else 0.0
+        self.consts = P.rate_constants(self.h, self.dim, self.c0, self.rho0, self.gravity, p.nu,
+                                       p.xsph_eps, p.alpha, self.dd_mode, p.delta, p.gamma)
         if "domain_min" in a and "domain_max" in a:
             self.box_lo = np.asarray(a["domain_min"], dtype=np.float64).reshape(3)
             self.box_hi = np.asarray(a["domain_max"], dtype=np.float64).reshape(3)
@@ -181,15 +184,12 @@ class Simulation:
         s, ws, p = self.state, self.ws, self.params
         K.tait_pr2(s.rho, self.rho0, self.b_coef, p.gamma, ws.pr2)
         ncx, ncy, ncz = self.grid
-        g = self.gravity
         # dynamic chunks of 8 blocks (512 particles): a thread that the OS preempts, or that got
         # the expensive fluid blocks, no longer holds the others up at the end of the loop
         prev = numba.set_parallel_chunksize(PARALLEL_CHUNK)
         K.compute_rates(s.x, s.y, s.z, s.vx, s.vy, s.vz, s.rho, ws.pr2, s.mass, s.kind, s.halo,
                         ws.cell, self._cell_start, self._fluid_before, self._near_fluid,
-                        ncx, ncy, ncz, p.reach,
-                        self.h, self.sigma, p.nu, p.xsph_eps, p.alpha, self.c0, self.dd_mode,
-                        p.delta, self.rho0, g[0], g[1], g[2],
+                        ncx, ncy, ncz, p.reach, self.consts,
                         ws.ax, ws.ay, ws.az, ws.drho, ws.xsx, ws.xsy, ws.xsz)
         numba.set_parallel_chunksize(prev)
 

@@ -1,0 +1,219 @@
+"""The formulas of the weakly compressible SPH method, one small scalar function each.
+
+Every function here is compiled inline (``@njit(inline="always")``) into the loops of the backend
+(:mod:`solvers.sph.kernels`, :mod:`solvers.sph.boundaries`), so a term is written once and the CPU
+loops (and a GPU backend) compose the same arithmetic. Each function is a pure function of scalars;
+the pair functions take the quantities the loop has already formed (distances, reciprocals), so that
+composing them costs nothing over a hand-fused loop. DualSPHysics' ``FunSphKernel.h`` (one header of
+formulas for its CPU and GPU code) and PySPH's equations (``pysph/sph/wc/basic.py``) are the models.
+
+Conventions: SI units, z up. For a pair of particles a (the target) and b (the source)
+``x_ab = x_a - x_b``, ``r = |x_ab|``, ``v_ab = v_a - v_b``, ``q = r / h`` and ``F_ab = W'(r) / r``
+(<= 0), so that ``grad_a W_ab = x_ab F_ab``. ``eta^2 = 0.01 h^2`` keeps 1/r^2 terms finite.
+
+Adding a term: write its function here (with its equation and reference), call it from the rate loop
+under its scheme option, add its coefficient to :class:`RateConstants` and its option to
+:class:`~solvers.sph.params.SPHParams` (the command line and the workflow follow from there).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+from numba import njit
+
+FLUID, BOUNDARY = 0, 1
+# "fastmath where safe": reassociation, contraction, reciprocal and fast functions, but never the
+# no-NaN/no-Inf assumptions, so a NaN produced in a step reaches the checks instead of being
+# optimised away.
+FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
+
+
+# ----------------------------------------------------------------------------------------------
+# smoothing function
+# ----------------------------------------------------------------------------------------------
+
+def kernel_sigma(h: float, dim: int) -> float:
+    """Normalisation of the cubic spline (m^-dim): 10 / (7 pi h^2) in 2D, 1 / (pi h^3) in 3D."""
+    if dim == 2:
+        return 10.0 / (7.0 * math.pi * h * h)
+    return 1.0 / (math.pi * h ** 3)
+
+
+@njit(inline="always")
+def cubic_w(q):
+    """Cubic spline of Monaghan & Lattanzio (1985), W(q) / sigma, support q < 2::
+
+        W = sigma (1 - 1.5 q^2 + 0.75 q^3)   (0 <= q < 1),   sigma 0.25 (2 - q)^3   (1 <= q < 2)
+    """
+    if q < 1.0:
+        return 1.0 - 1.5 * q * q + 0.75 * q * q * q
+    if q < 2.0:
+        t = 2.0 - q
+        return 0.25 * t * t * t
+    return 0.0
+
+
+@njit(inline="always")
+def cubic_dwdq(q):
+    """dW/dq / sigma of the cubic spline: -3 q + 2.25 q^2 (q < 1), -0.75 (2 - q)^2 (1 <= q < 2)."""
+    if q < 1.0:
+        return -3.0 * q + 2.25 * q * q
+    if q < 2.0:
+        t = 2.0 - q
+        return -0.75 * t * t
+    return 0.0
+
+
+@njit(inline="always")
+def cubic_w_dwdq_inside(q):
+    """(W, dW/dq) / sigma for a pair known to lie inside the support (0 < q < 2), branch-free."""
+    tq = 2.0 - q
+    near = q < 1.0
+    dw = (-3.0 * q + 2.25 * q * q) if near else (-0.75 * tq * tq)
+    w = (1.0 - 1.5 * q * q + 0.75 * q * q * q) if near else (0.25 * tq * tq * tq)
+    return w, dw
+
+
+# ----------------------------------------------------------------------------------------------
+# equation of state
+# ----------------------------------------------------------------------------------------------
+
+@njit(inline="always")
+def tait_pressure(rho, inv_rho0, b_coef, gamma):
+    """Tait's equation (Fujita et al. eq. 2.6; Monaghan & Kos 1999): p = B ((rho/rho0)^gamma - 1),
+    B = c0^2 rho0 / gamma (Pa); gamma = 7 without a pow."""
+    r = rho * inv_rho0
+    if gamma == 7.0:
+        r2 = r * r
+        return b_coef * (r2 * r2 * r2 * r - 1.0)
+    return b_coef * (r ** gamma - 1.0)
+
+
+@njit(inline="always")
+def tait_density(p, rho0, b_coef, gamma):
+    """The inverse of :func:`tait_pressure`: rho = rho0 (1 + p / B)^(1/gamma) (kg m-3); p is held
+    above -B (the density stays positive)."""
+    return rho0 * max(1.0 + p / b_coef, 1e-12) ** (1.0 / gamma)
+
+
+@njit(inline="always")
+def tait_pr2(rho, inv_rho0, b_coef, gamma):
+    """p / rho^2 (m^2 s^-2 kg^-1 m^3), the form the momentum equation uses."""
+    return tait_pressure(rho, inv_rho0, b_coef, gamma) / (rho * rho)
+
+
+# ----------------------------------------------------------------------------------------------
+# pair terms (target a, source b); the loop forms r, r2e = r^2 + eta^2, rsum = rho_a + rho_b
+# ----------------------------------------------------------------------------------------------
+
+@njit(inline="always")
+def pair_reciprocals(r, r2e, rsum, rho_b):
+    """1/r, 1/(r2e rsum), 1/rsum and 1/rho_b from one division (the pair loop's costliest op)."""
+    a1 = r * r2e
+    a2 = rsum * rho_b
+    inv = 1.0 / (a1 * a2)
+    return inv * r2e * a2, inv * r * rho_b, inv * a1 * rho_b, inv * a1 * rsum
+
+
+@njit(inline="always")
+def momentum_pressure(m_f, pr2_a, pr2_b, pi_ab):
+    """Coefficient of x_ab in dv_a/dt from the symmetric pressure term of eq. 2.3 (Monaghan 1994),
+    with the artificial viscosity Pi_ab inside: -m_b (p_a/rho_a^2 + p_b/rho_b^2 + Pi_ab) F_ab, where
+    ``m_f`` = m_b F_ab."""
+    return -m_f * (pr2_a + pr2_b + pi_ab)
+
+
+@njit(inline="always")
+def monaghan_pi(alpha_c0_2h, vdx, inv_r2e_rsum):
+    """Artificial viscosity of Monaghan (1992) for approaching pairs (v_ab . x_ab < 0)::
+
+        Pi_ab = -alpha c0 mu_ab / rho_ab,  mu_ab = h v_ab.x_ab / (r^2 + eta^2),  rho_ab = (rho_a + rho_b)/2
+
+    ``alpha_c0_2h`` = 2 alpha c0 h (so Pi_ab = -alpha_c0_2h min(v.x, 0) / (r2e rsum)); 0 is off."""
+    return -alpha_c0_2h * min(vdx, 0.0) * inv_r2e_rsum
+
+
+@njit(inline="always")
+def lo_shao_viscosity(m_f, nu4, r2, inv_r2e_rsum):
+    """Coefficient of v_ab in dv_a/dt of the laminar viscosity of Lo & Shao (2002), the last term of
+    eq. 2.3 (written there with x_ab . grad W, as Lo & Shao have it)::
+
+        sum_b m_b 4 nu (x_ab . grad_a W_ab) / ((rho_a + rho_b)(r^2 + eta^2)) v_ab
+
+    ``nu4`` = 4 nu, ``m_f`` = m_b F_ab (x_ab . grad_a W_ab = r^2 F_ab)."""
+    return m_f * nu4 * r2 * inv_r2e_rsum
+
+
+@njit(inline="always")
+def continuity(m_f, vdx):
+    """drho_a/dt of eq. 2.5: m_b v_ab . grad_a W_ab = m_b F_ab (v_ab . x_ab)."""
+    return m_f * vdx
+
+
+@njit(inline="always")
+def xsph_weight(m_b, w, inv_rsum):
+    """XSPH (Monaghan 1989): dx_a/dt = v_a + eps sum_b (m_b / rho_ab) (v_b - v_a) W_ab; this is
+    m_b W_ab / rho_ab = 2 m_b W_ab / (rho_a + rho_b) (W without sigma; the loop multiplies)."""
+    return 2.0 * m_b * w * inv_rsum
+
+
+@njit(inline="always")
+def fourtakas_hydrostatic(rho0_g_over_c02, dz_ab):
+    """rho^H_ab of Fourtakas et al. (2019), linearised: rho0 g z_ab / c0^2 (exact to
+    (rho0 g 2h / B)/gamma < 1e-3 relative); 0 gives Molteni & Colagrossi (2009)."""
+    return rho0_g_over_c02 * dz_ab
+
+
+@njit(inline="always")
+def density_diffusion(rho_a, rho_b, rho_h_ab, m_f, inv_rho_b):
+    """The delta-SPH density diffusion sum term (Molteni & Colagrossi 2009, Fourtakas et al. 2019)::
+
+        drho_a/dt += 2 delta h c0 sum_b (rho_b - rho_a - rho^H_ab) (-F_ab) m_b / rho_b
+
+    returns -(rho_b - rho_a - rho^H_ab) m_b F_ab / rho_b; the loop multiplies by 2 delta h c0."""
+    return -(rho_b - rho_a - rho_h_ab) * m_f * inv_rho_b
+
+
+# ----------------------------------------------------------------------------------------------
+# the constants of one scheme, built once per run
+# ----------------------------------------------------------------------------------------------
+
+class RateConstants(NamedTuple):
+    """Scalars of the rate loop, derived once from the options (:class:`SPHParams`) and the particle
+    file (h, dim, c0, rho0, gravity); one record instead of a row of positional arguments."""
+
+    h: float            # smoothing length (m)
+    inv_h: float
+    h4: float           # (2h)^2, the squared support radius (m^2)
+    sigma: float        # kernel normalisation (m^-dim)
+    sdw: float          # sigma / h: dW/dr = sdw dW/dq
+    eta2: float         # 0.01 h^2 (m^2)
+    nu4: float          # 4 nu (m^2 s-1), Lo & Shao
+    eps_xsph: float     # XSPH epsilon
+    ac: float           # 2 alpha c0 h, Monaghan artificial viscosity (0: off)
+    dd_c: float         # 2 delta h c0, density diffusion (0: off)
+    dd_hyd: float       # rho0 g / c0^2, Fourtakas' hydrostatic correction (0: Molteni or off)
+    rho0: float         # reference density (kg m-3)
+    inv_rho0: float
+    b_coef: float       # Tait B = c0^2 rho0 / gamma (Pa)
+    gamma: float
+    gx: float           # gravity (m s-2)
+    gy: float
+    gz: float
+
+
+def rate_constants(h: float, dim: int, c0: float, rho0: float, gravity, nu: float, xsph_eps: float,
+                   alpha: float, dd_mode: int, delta: float, gamma: float) -> RateConstants:
+    """The record of :class:`RateConstants` for one run (``dd_mode``: 0 none, 1 Molteni, 2 Fourtakas)."""
+    sigma = kernel_sigma(h, dim)
+    gx, gy, gz = (float(v) for v in gravity)
+    g = math.sqrt(gx * gx + gy * gy + gz * gz)
+    return RateConstants(
+        h=h, inv_h=1.0 / h, h4=4.0 * h * h, sigma=sigma, sdw=sigma / h, eta2=0.01 * h * h,
+        nu4=4.0 * nu, eps_xsph=xsph_eps, ac=alpha * c0 * h * 2.0,
+        dd_c=2.0 * delta * h * c0 if dd_mode != 0 else 0.0,
+        dd_hyd=rho0 * g / (c0 * c0) if dd_mode == 2 else 0.0,
+        rho0=rho0, inv_rho0=1.0 / rho0, b_coef=c0 * c0 * rho0 / gamma, gamma=gamma,
+        gx=gx, gy=gy, gz=gz)

@@ -1,0 +1,102 @@
+"""Each named term of solvers/sph/physics.py against a pair computed by hand from its equation."""
+
+import math
+
+import numpy as np
+import pytest
+
+from solvers.sph import physics as P
+
+H = 0.013
+SIGMA3 = P.kernel_sigma(H, 3)
+
+
+def test_cubic_spline_values_by_hand():
+    # W(q)/sigma = 1 - 1.5 q^2 + 0.75 q^3, then 0.25 (2 - q)^3: 1, 0.25 at q = 1, 1/32 at 1.5, 0 at 2
+    assert P.cubic_w(0.0) == 1.0
+    assert P.cubic_w(1.0) == pytest.approx(0.25, abs=1e-15)
+    assert P.cubic_w(1.5) == pytest.approx(0.03125, abs=1e-15)
+    assert P.cubic_w(2.0) == 0.0
+    # dW/dq: -3 q + 2.25 q^2 and -0.75 (2 - q)^2 meet at q = 1 (-0.75)
+    assert P.cubic_dwdq(1.0 - 1e-12) == pytest.approx(-0.75, abs=1e-9)
+    assert P.cubic_dwdq(1.0) == pytest.approx(-0.75, abs=1e-15)
+    assert P.cubic_dwdq(0.5) == pytest.approx(-1.5 + 0.5625, abs=1e-15)
+    w, dw = P.cubic_w_dwdq_inside(1.5)
+    assert (w, dw) == (pytest.approx(0.03125), pytest.approx(-0.1875))
+    assert P.kernel_sigma(1.0, 2) == pytest.approx(10 / (7 * math.pi))
+    assert P.kernel_sigma(1.0, 3) == pytest.approx(1 / math.pi)
+
+
+def test_tait_equation_and_its_inverse():
+    c0, rho0, gamma = 10.0, 1000.0, 7.0
+    b = c0 ** 2 * rho0 / gamma  # 14285.71 Pa
+    p = P.tait_pressure(1010.0, 1 / rho0, b, gamma)
+    assert p == pytest.approx(b * (1.01 ** 7 - 1.0), rel=1e-14)  # 1030.5 Pa
+    assert p == pytest.approx(1030.5, abs=0.1)
+    assert P.tait_pressure(1010.0, 1 / rho0, b, 6.5) == pytest.approx(b * (1.01 ** 6.5 - 1))
+    assert P.tait_density(p, rho0, b, gamma) == pytest.approx(1010.0, rel=1e-14)
+    assert P.tait_pr2(1010.0, 1 / rho0, b, gamma) == pytest.approx(p / 1010.0 ** 2, rel=1e-14)
+
+
+def _pair():
+    """Particle a at the origin, b at (0.01, 0.004, -0.006) m, their states (SI)."""
+    xa, xb = np.zeros(3), np.array([0.01, 0.004, -0.006])
+    va, vb = np.array([1.0, -0.5, 0.2]), np.array([-0.3, 0.4, 0.1])
+    return xa, xb, va, vb, 1005.0, 998.0, 1000.0 * 0.01 ** 3
+
+
+def test_pair_terms_by_hand():
+    xa, xb, va, vb, rho_a, rho_b, m_b = _pair()
+    x_ab, v_ab = xa - xb, va - vb
+    r = float(np.linalg.norm(x_ab))
+    q = r / H
+    # grad_a W_ab = x_ab F_ab with F_ab = W'(r) / r = sigma/h dW/dq / r
+    dwdq = -0.75 * (2 - q) ** 2 if q >= 1 else -3 * q + 2.25 * q * q
+    F = SIGMA3 / H * dwdq / r
+    grad = x_ab * F
+    eta2 = 0.01 * H * H
+    r2e, rsum = r * r + eta2, rho_a + rho_b
+    inv_r, inv_r2e_rsum, inv_rsum, inv_rho_b = P.pair_reciprocals(r, r2e, rsum, rho_b)
+    assert (inv_r, inv_r2e_rsum, inv_rsum, inv_rho_b) == (
+        pytest.approx(1 / r), pytest.approx(1 / (r2e * rsum)), pytest.approx(1 / rsum),
+        pytest.approx(1 / rho_b))
+    m_f = m_b * F
+    c0, rho0, alpha, nu = 20.0, 1000.0, 0.1, 1e-6
+    b = c0 ** 2 * rho0 / 7
+    pa, pb = (b * ((rho / rho0) ** 7 - 1) for rho in (rho_a, rho_b))
+    vdx = float(v_ab @ x_ab)
+    assert vdx < 0  # approaching: the artificial viscosity acts
+    # Monaghan (1992): Pi = -alpha c0 mu / rho_ab, mu = h v.x / (r^2 + eta^2)
+    pi = -alpha * c0 * (H * vdx / r2e) / (0.5 * rsum)
+    assert P.monaghan_pi(2 * alpha * c0 * H, vdx, inv_r2e_rsum) == pytest.approx(pi, rel=1e-13)
+    assert P.monaghan_pi(2 * alpha * c0 * H, -vdx, inv_r2e_rsum) == 0.0  # receding pair
+    # pressure term of eq. 2.3 with Pi: -m_b (p_a/rho_a^2 + p_b/rho_b^2 + Pi) grad_a W
+    acc_p = -m_b * (pa / rho_a ** 2 + pb / rho_b ** 2 + pi) * grad
+    got = P.momentum_pressure(m_f, pa / rho_a ** 2, pb / rho_b ** 2, pi) * x_ab
+    assert np.allclose(got, acc_p, rtol=1e-13, atol=0)
+    # Lo & Shao (2002): m_b 4 nu (x_ab . grad W) / ((rho_a + rho_b)(r^2 + eta^2)) v_ab
+    acc_v = m_b * 4 * nu * float(x_ab @ grad) / (rsum * r2e) * v_ab
+    got = P.lo_shao_viscosity(m_f, 4 * nu, r * r, inv_r2e_rsum) * v_ab
+    assert np.allclose(got, acc_v, rtol=1e-13, atol=0)
+    # continuity (2.5): m_b v_ab . grad_a W
+    assert P.continuity(m_f, vdx) == pytest.approx(m_b * float(v_ab @ grad), rel=1e-13)
+    # XSPH: eps m_b / rho_ab (v_b - v_a) W_ab (W here without sigma)
+    w = 0.25 * (2 - q) ** 3 if q >= 1 else 1 - 1.5 * q * q + 0.75 * q ** 3
+    assert P.xsph_weight(m_b, w, inv_rsum) == pytest.approx(m_b * w / (0.5 * rsum), rel=1e-13)
+    # delta-SPH (Fourtakas et al. 2019): (rho_b - rho_a - rho^H_ab) (-F) m_b / rho_b, with
+    # rho^H_ab = rho0 g z_ab / c0^2
+    g = 9.81
+    rho_h = rho0 * g * x_ab[2] / c0 ** 2
+    assert P.fourtakas_hydrostatic(rho0 * g / c0 ** 2, x_ab[2]) == pytest.approx(rho_h)
+    dd = (rho_b - rho_a - rho_h) * (-F) * m_b / rho_b
+    assert P.density_diffusion(rho_a, rho_b, rho_h, m_f, inv_rho_b) == pytest.approx(dd, rel=1e-13)
+
+
+def test_rate_constants_switch_terms_off():
+    c = P.rate_constants(H, 3, 20.0, 1000.0, (0, 0, -9.81), 1e-6, 0.5, 0.0, 0, 0.1, 7.0)
+    assert c.ac == 0.0 and c.dd_c == 0.0 and c.dd_hyd == 0.0
+    c = P.rate_constants(H, 3, 20.0, 1000.0, (0, 0, -9.81), 1e-6, 0.5, 0.02, 2, 0.1, 7.0)
+    assert c.ac == pytest.approx(2 * 0.02 * 20 * H)
+    assert c.dd_c == pytest.approx(2 * 0.1 * H * 20)
+    assert c.dd_hyd == pytest.approx(1000 * 9.81 / 400)
+    assert c.b_coef == pytest.approx(400 * 1000 / 7)

@@ -185,8 +185,9 @@ def compute_rates(x, y, z, vx, vy, vz, rho, pr2, mass, kind, halo,
                 continue
             c = cell[i]
             is_fluid = kind[i] == FLUID
-            if not is_fluid and near_fluid[c] == 0:
-                # no fluid within reach: the continuity sum below would add exactly nothing
+            if not is_fluid and (near_fluid[c] == 0 or C.dbc == 0.0):
+                # no fluid within reach: the continuity sum below would add exactly nothing; or a
+                # wall treatment sets the boundary density (mdbc)
                 _boundary_rates(i, 0.0, drho, ax, ay, az, xsx, xsy, xsz)
                 continue
             ix = c % ncx

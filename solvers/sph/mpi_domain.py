@@ -178,7 +178,9 @@ class KDTreeDomain:
     def attach(self, sim) -> None:
         """Partition the replicated initial state: build the tree, keep own particles."""
         self.sim = sim
-        self.radius = sim.cell_size * sim.params.reach  # 2h + skin
+        # 2h + skin, + the reach of the ghost points (mdbc) and wall points (loads) beyond their
+        # boundary particle
+        self.radius = sim.cell_size * sim.params.reach + getattr(sim, "halo_extra", 0.0)
         s = sim.state
         n = self.allreduce([s.n, -s.n], "max")
         if int(n[0]) != -int(n[1]):

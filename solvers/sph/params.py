@@ -31,6 +31,8 @@ import math
 from dataclasses import dataclass
 
 DENSITY_DIFFUSION = {"none": 0, "molteni": 1, "fourtakas": 2}
+BOUNDARY_METHODS = {"dbc": 0, "mdbc": 1}                 # solvers.sph.boundaries
+MDBC_EXTRAPOLATION = {"gradient": 0, "hydrostatic": 1}
 
 
 @dataclass
@@ -44,7 +46,9 @@ class SPHParams:
     alpha: float = 0.02               # artificial viscosity (Monaghan 1992); 0 = off (the study)
     density_diffusion: str = "fourtakas"  # "none" (the study) | "molteni" | "fourtakas"
     delta: float = 0.1                # density diffusion coefficient
-    boundary_rho_floor: bool = True   # dynamic boundary densities kept >= rho0 (no suction)
+    boundary_rho_floor: bool = True   # boundary densities kept >= rho0 (no suction)
+    boundary: str = "dbc"             # wall treatment: "dbc" (the study) | "mdbc" (boundaries.py)
+    mdbc_extrapolation: str = "gradient"  # mDBC ghost -> particle: "gradient" | "hydrostatic"
     dt: float | None = None           # fixed time step (s); None: adaptive
     cfl: float = 0.25                 # C in dt <= C h / (c_max + v_max)
     force_coef: float = 0.25          # C in dt <= C sqrt(h / a_max)
@@ -58,6 +62,11 @@ class SPHParams:
         if self.density_diffusion not in DENSITY_DIFFUSION:
             raise ValueError(f"density_diffusion={self.density_diffusion!r}: choose one of "
                              f"{sorted(DENSITY_DIFFUSION)}")
+        if self.boundary not in BOUNDARY_METHODS:
+            raise ValueError(f"boundary={self.boundary!r}: choose one of {list(BOUNDARY_METHODS)}")
+        if self.mdbc_extrapolation not in MDBC_EXTRAPOLATION:
+            raise ValueError(f"mdbc_extrapolation={self.mdbc_extrapolation!r}: choose one of "
+                             f"{list(MDBC_EXTRAPOLATION)}")
         checks = {"gamma": self.gamma > 0, "nu": self.nu >= 0, "xsph_eps": 0 <= self.xsph_eps <= 1,
                   "alpha": self.alpha >= 0, "delta": self.delta >= 0, "cfl": 0 < self.cfl <= 1,
                   "force_coef": 0 < self.force_coef <= 1, "visc_coef": 0 < self.visc_coef <= 1,

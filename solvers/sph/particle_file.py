@@ -21,6 +21,21 @@ particle at a wall sees a full kernel support of boundary), ``domain_min`` / ``d
 (m, 3 values each: particles that leave this box are removed and counted) and ``gravity``
 (m s-2, 3 values, default (0, 0, -9.81)). Anything else (``history``, case name) is provenance.
 
+Optional per-particle variables of the wall geometry (:mod:`solvers.sph.walls`; the builders write
+them, a hand-built file may leave them out and then runs only the dynamic boundary ``--boundary
+dbc`` and has no loads):
+
+============== ======= ================================================================
+name           units   meaning
+============== ======= ================================================================
+wall_x wall_y  m       boundary particles: vector to the nearest point of the wall surface;
+wall_z                 the mDBC ghost point is ``x + 2 wall`` (zero for fluid particles)
+area_x area_y  m2      boundary particles: area vector of the voxel faces exposed to the
+area_z                 fluid side, out of the solid (m per unit width in 2D); zero inside
+building_id    1       int32: the building (city: CCD ``bid``) or laboratory body the
+                       particle belongs to; -1 for none (ground, fluid)
+============== ======= ================================================================
+
 Optional attributes written by the validation geometries (:mod:`solvers.sph.cases`) and read only by
 the validation scripts, never by the solver: ``case`` (name), ``interior_min`` / ``interior_max`` (m,
 the tank's inner faces), ``obstacle_min`` / ``obstacle_max`` (m, a solid box; NaN if none),
@@ -46,7 +61,27 @@ FIELDS = {
     "rho": ("kg m-3", "density"), "mass": ("kg", "particle mass"),
     "kind": ("1", "0 fluid, 1 boundary"),
 }
+WALL_FIELDS = {
+    "wall_x": ("m", "x of the vector to the nearest wall point"),
+    "wall_y": ("m", "y of the vector to the nearest wall point"),
+    "wall_z": ("m", "z of the vector to the nearest wall point"),
+    "area_x": ("m2", "x of the exposed-face area vector (m in 2D)"),
+    "area_y": ("m2", "y of the exposed-face area vector (m in 2D)"),
+    "area_z": ("m2", "z of the exposed-face area vector (m in 2D)"),
+    "building_id": ("1", "building or body id, -1 none"),
+}
 REQUIRED_ATTRS = ("dx", "h", "rho0", "c0", "dim")
+REBUILD_FIX = ("rebuild the particle file with this version's builders (the build_particles rule, or "
+               "solvers.sph.cases), which write the wall geometry")
+
+
+def _dtype(name: str):
+    return np.int8 if name == "kind" else (np.int32 if name == "building_id" else np.float64)
+
+
+def has_wall_geometry(arrays: dict) -> bool:
+    """True when the particle arrays carry every variable of :data:`WALL_FIELDS`."""
+    return all(k in arrays for k in WALL_FIELDS)
 
 
 def boundary_layers_needed(h: float, dx: float) -> int:
@@ -64,12 +99,15 @@ def write_particle_file(path, arrays: dict[str, np.ndarray], attrs: dict) -> Pat
     if missing:
         raise ValueError(f"{path}: particle attributes {missing} are missing")
     n = len(arrays["x"])
+    wall = [k for k in WALL_FIELDS if k in arrays]
+    if wall and len(wall) != len(WALL_FIELDS):
+        raise ValueError(f"{path}: wall geometry needs all of {list(WALL_FIELDS)}, got {wall}")
     data = {}
-    for k, (units, long_name) in FIELDS.items():
+    for k, (units, long_name) in {**FIELDS, **{k: WALL_FIELDS[k] for k in wall}}.items():
         a = np.asarray(arrays[k])
         if a.shape != (n,):
             raise ValueError(f"{path}: array {k!r} has shape {a.shape}, expected ({n},)")
-        a = a.astype(np.int8 if k == "kind" else np.float64)
+        a = a.astype(_dtype(k))
         data[k] = ("particle", a, {"units": units, "long_name": long_name})
     attrs = dict(attrs)
     attrs.setdefault("boundary_method", "dynamic")
@@ -94,9 +132,14 @@ def read_particle_file(path) -> tuple[dict[str, np.ndarray], dict]:
     missing = [k for k in REQUIRED_ATTRS if k not in attrs]
     if missing:
         raise ValueError(f"{path}: global attributes {missing} are missing")
-    arrays = {k: np.ascontiguousarray(ds[k].values.astype(np.int8 if k == "kind" else np.float64))
-              for k in FIELDS}
-    for k in FIELDS:
+    names = list(FIELDS)
+    wall = [k for k in WALL_FIELDS if k in ds.variables]
+    if wall and len(wall) != len(WALL_FIELDS):
+        raise ValueError(f"{path}: the wall geometry is incomplete ({sorted(set(WALL_FIELDS) - set(wall))}"
+                         f" missing) -- fix: {REBUILD_FIX}")
+    names += wall
+    arrays = {k: np.ascontiguousarray(ds[k].values.astype(_dtype(k))) for k in names}
+    for k in names:
         bad = np.flatnonzero(~np.isfinite(arrays[k]))
         if bad.size:
             i = bad[0]

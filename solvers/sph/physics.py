@@ -202,11 +202,14 @@ class RateConstants(NamedTuple):
     gx: float           # gravity (m s-2)
     gy: float
     gz: float
+    dbc: float          # 1: boundary particles integrate continuity (dbc); 0: their density is set
 
 
 def rate_constants(h: float, dim: int, c0: float, rho0: float, gravity, nu: float, xsph_eps: float,
-                   alpha: float, dd_mode: int, delta: float, gamma: float) -> RateConstants:
-    """The record of :class:`RateConstants` for one run (``dd_mode``: 0 none, 1 Molteni, 2 Fourtakas)."""
+                   alpha: float, dd_mode: int, delta: float, gamma: float,
+                   dbc: bool = True) -> RateConstants:
+    """The record of :class:`RateConstants` for one run (``dd_mode``: 0 none, 1 Molteni, 2 Fourtakas;
+    ``dbc``: boundary densities from continuity, False when a wall treatment sets them)."""
     sigma = kernel_sigma(h, dim)
     gx, gy, gz = (float(v) for v in gravity)
     g = math.sqrt(gx * gx + gy * gy + gz * gz)
@@ -216,4 +219,4 @@ def rate_constants(h: float, dim: int, c0: float, rho0: float, gravity, nu: floa
         dd_c=2.0 * delta * h * c0 if dd_mode != 0 else 0.0,
         dd_hyd=rho0 * g / (c0 * c0) if dd_mode == 2 else 0.0,
         rho0=rho0, inv_rho0=1.0 / rho0, b_coef=c0 * c0 * rho0 / gamma, gamma=gamma,
-        gx=gx, gy=gy, gz=gz)
+        gx=gx, gy=gy, gz=gz, dbc=1.0 if dbc else 0.0)

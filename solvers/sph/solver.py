@@ -27,10 +27,13 @@ import math
 import numba
 import numpy as np
 
+from . import boundaries as B
 from . import kernels as K
 from . import physics as P
+from .boundaries import BOUNDARY_METHODS, WallTable
 from .domain import SerialDomain
-from .params import DENSITY_DIFFUSION, SPHParams, estimate_c0
+from .params import DENSITY_DIFFUSION, MDBC_EXTRAPOLATION, SPHParams, estimate_c0
+from .particle_file import REBUILD_FIX
 from .state import ParticleState, Workspace
 
 log = logging.getLogger("solvers.sph")
@@ -49,8 +52,9 @@ class Simulation:
     """
 
     def __init__(self, state: ParticleState, attrs: dict, params: SPHParams | None = None,
-                 domain=None, source: str = "particles"):
+                 domain=None, source: str = "particles", walls: WallTable | None = None):
         self.state = state
+        self.walls = walls
         self.attrs = dict(attrs)
         self.params = params or SPHParams()
         self.domain = domain or SerialDomain()
@@ -72,8 +76,21 @@ class Simulation:
         self.max_speed = p.max_speed if p.max_speed is not None else self.c0
         self.dd_mode = DENSITY_DIFFUSION[p.density_diffusion]
         self.rho_floor_b = self.rho0 if p.boundary_rho_floor else 0.0
+        self.boundary_mode = BOUNDARY_METHODS[p.boundary]
+        if self.boundary_mode != BOUNDARY_METHODS["dbc"] and walls is None:
+            raise ValueError(f"{source}: --boundary {p.boundary} needs the wall geometry of every "
+                             "boundary particle (variables wall_x/y/z, area_x/y/z, building_id of "
+                             f"the particle-file contract), which this file does not have -- fix: "
+                             f"{REBUILD_FIX}; or run --boundary dbc")
         self.consts = P.rate_constants(self.h, self.dim, self.c0, self.rho0, self.gravity, p.nu,
-                                       p.xsph_eps, p.alpha, self.dd_mode, p.delta, p.gamma)
+                                       p.xsph_eps, p.alpha, self.dd_mode, p.delta, p.gamma,
+                                       dbc=self.boundary_mode == BOUNDARY_METHODS["dbc"])
+        # MPI: halos wide enough for the ghost points (mdbc) and the wall points of the loads
+        self.halo_extra = 0.0
+        if walls is not None:
+            scale = 2.0 if self.boundary_mode == BOUNDARY_METHODS["mdbc"] else 1.0
+            self.halo_extra = scale * walls.max_offset_xy()
+        self.mdbc_fallbacks = 0
         if "domain_min" in a and "domain_max" in a:
             self.box_lo = np.asarray(a["domain_min"], dtype=np.float64).reshape(3)
             self.box_hi = np.asarray(a["domain_max"], dtype=np.float64).reshape(3)
@@ -125,9 +142,10 @@ class Simulation:
         est = estimate_c0(arrays, attrs.get("gravity", [0.0, 0.0, -9.81]))
         if c0_auto:
             params.c0 = est
+        walls = WallTable.from_arrays(arrays, arrays["kind"])
         state = ParticleState.from_arrays(arrays, copy=False)
         del arrays
-        sim = cls(state, attrs, params, domain=domain, source=str(path))
+        sim = cls(state, attrs, params, domain=domain, source=str(path), walls=walls)
         log.info("%s: %d particles (%d fluid), dim=%d, dx=%g m, h=%g m, c0=%g m/s "
                  "(file %g, 10 x estimated max speed %g)", path, state.n,
                  int(np.count_nonzero(state.kind == K.FLUID)), sim.dim, sim.dx, sim.h, sim.c0,
@@ -180,6 +198,21 @@ class Simulation:
         self.grid_origin = origin
 
     # ------------------------------------------------------------------ rates
+    def _set_boundary(self) -> None:
+        """The wall treatment's boundary densities at t^n (mdbc; dbc integrates continuity), then
+        the halo copies refreshed so that every rank sees them."""
+        if self.boundary_mode != BOUNDARY_METHODS["mdbc"]:
+            return
+        s, w = self.state, self.walls
+        ncx, ncy, ncz = self.grid
+        o = self.grid_origin
+        self.mdbc_fallbacks = B.mdbc_densities(
+            s.x, s.y, s.z, s.rho, s.mass, s.kind, s.halo, s.pid, w.slot, w.wall, self._cell_start,
+            self._fluid_before, self._near_fluid, ncx, ncy, ncz, o[0], o[1], o[2],
+            1.0 / self.cell_size, self.params.reach, self.consts, self.dim == 2,
+            MDBC_EXTRAPOLATION[self.params.mdbc_extrapolation], self.rho_floor_b)
+        self.domain.exchange_halos(s, refresh=True)
+
     def _evaluate(self) -> None:
         s, ws, p = self.state, self.ws, self.params
         K.tait_pr2(s.rho, self.rho0, self.b_coef, p.gamma, ws.pr2)
@@ -228,6 +261,7 @@ class Simulation:
         self._sort()
         s = self.state
         ws = self.ws
+        self._set_boundary()
         self._evaluate()
         dt = self._choose_dt()
         d2 = K.predictor(dt, s.x, s.y, s.z, s.vx, s.vy, s.vz, s.rho, s.kind, s.halo,
@@ -318,6 +352,8 @@ class Simulation:
     # ------------------------------------------------------------------ checkpoint state
     def checkpoint_dict(self) -> dict:
         d = {f"state_{k}": v for k, v in self.state.arrays().items()}
+        if self.walls is not None:
+            d.update(self.walls.checkpoint_dict())
         rem, rem_m = self.domain.allreduce([self.removed, self.removed_mass], "sum")  # all ranks
         d.update(t=self.t, step=self.step_count, dt_last=self.dt_last, removed=int(rem),
                  removed_mass=float(rem_m), c0=self.c0)

@@ -1,0 +1,250 @@
+"""Wall treatments of the SPH solver (``--boundary``, ``sph.boundary``).
+
+``dbc``   dynamic boundary particles (Crespo et al. 2007), the study's: boundary particles obey
+          continuity (2.5) and the equation of state and stay fixed; their pressure is that of a
+          particle compressed against the wall, and they hold the fluid about a spacing away.
+``mdbc``  modified dynamic boundary condition (English, Dominguez, Vacondio, Crespo, Stansby, Lind,
+          Chiapolino, Gomez-Gesteira 2022, Comp. Part. Mech. 9, 1-15; DualSPHysics 5): the density
+          of each boundary particle is extrapolated from the fluid at its ghost point, its mirror
+          image across the wall ``x_g = x_b + 2 wall`` (:mod:`solvers.sph.walls`), with the
+          first-order corrected SPH interpolation (Liu & Liu 2006): with ``dr_j = x_j - x_g``,
+          ``V_j = m_j / rho_j`` and ``grad W`` taken at the ghost, the system ::
+
+              [ sum V W        sum V W dr^T        ] [ rho_g      ]   [ sum m W      ]
+              [ sum V grad W   sum V grad W dr^T   ] [ grad rho_g ] = [ sum m grad W ]
+
+          (4 x 4 in 3D, 3 x 3 in the x-z plane) gives the density and its gradient at the ghost;
+          the boundary particle takes ``rho_b = rho_g + grad rho_g . (x_b - x_g)``
+          (``mdbc_extrapolation: gradient``, English et al. eq. 8) or the pressure cloned with
+          the hydrostatic gradient, ``p_b = p(rho_g) + rho0 g . (x_b - x_g)`` (``hydrostatic``,
+          DualSPHysics' mDBC2 and Adami et al. 2012). A ghost that few fluid particles reach
+          (kernel sum ``sum V W < 0.1``, spray) or whose matrix is near singular takes the
+          Shepard value ``sum m W / sum V W``, not below rho0; a ghost with no fluid within 2h
+          gives rho0. Boundary velocities stay zero; the boundary density is set once per step
+          (at t^n, as DualSPHysics does by default) and is not integrated.
+
+Both keep ``boundary_rho_floor`` (boundary densities >= rho0, no suction) as an option.
+
+The wall geometry of every boundary particle (and its face area and body, for the loads) is kept in
+a :class:`WallTable` indexed through the particle id: boundary particles never move or leave, so the
+table is built once from the particle file and rides along in checkpoints.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from . import physics as P
+from .params import BOUNDARY_METHODS, MDBC_EXTRAPOLATION  # noqa: F401 (the options)
+from .physics import FASTMATH, FLUID
+
+# kernel sum below which a ghost point counts as barely wetted (DualSPHysics' mDBC2: 0.1)
+MDBC_MIN_KERNEL_SUM = 0.1
+# determinant of the (h-scaled) correction matrix below which the first-order solve is not trusted
+MDBC_MIN_DETERMINANT = 1e-3
+BLOCK = 64
+
+
+class WallTable:
+    """Per boundary particle: ``wall`` (m, [nb, 3]: to the nearest wall point), ``area`` (m^2,
+    [nb, 3]: exposed-face area vector) and ``body`` (int32, -1 none), found through ``slot[pid]``
+    (-1 for fluid particles)."""
+
+    def __init__(self, pid, wall, area, body):
+        self.pid = np.ascontiguousarray(pid, np.int64)
+        self.wall = np.ascontiguousarray(wall, np.float64).reshape(-1, 3)
+        self.area = np.ascontiguousarray(area, np.float64).reshape(-1, 3)
+        self.body = np.ascontiguousarray(body, np.int32)
+        n = int(self.pid.max()) + 1 if self.pid.size else 0
+        self.slot = np.full(n, -1, np.int32)
+        self.slot[self.pid] = np.arange(self.pid.size, dtype=np.int32)
+
+    @classmethod
+    def from_arrays(cls, arrays: dict, kind, pid=None) -> "WallTable | None":
+        """The table of the boundary particles of particle-file arrays (None without geometry)."""
+        from .particle_file import has_wall_geometry
+
+        if not has_wall_geometry(arrays):
+            return None
+        b = np.flatnonzero(np.asarray(kind) != FLUID)
+        pid = np.arange(len(kind)) if pid is None else np.asarray(pid)
+        wall = np.column_stack([np.asarray(arrays[f"wall_{a}"])[b] for a in "xyz"])
+        area = np.column_stack([np.asarray(arrays[f"area_{a}"])[b] for a in "xyz"])
+        return cls(pid[b], wall, area, np.asarray(arrays["building_id"])[b])
+
+    def checkpoint_dict(self) -> dict:
+        return {"walls_pid": self.pid, "walls_wall": self.wall, "walls_area": self.area,
+                "walls_body": self.body}
+
+    @classmethod
+    def from_checkpoint(cls, d: dict) -> "WallTable | None":
+        if "walls_pid" not in d:
+            return None
+        return cls(d["walls_pid"], d["walls_wall"], d["walls_area"], d["walls_body"])
+
+    def max_offset_xy(self) -> float:
+        """The largest horizontal distance from a boundary particle to its wall point (m)."""
+        if not self.wall.size:
+            return 0.0
+        return float(np.sqrt(self.wall[:, 0] ** 2 + self.wall[:, 1] ** 2).max())
+
+
+@njit(inline="always")
+def _solve(A, n):
+    """Solve the n x n system in A[:n, :n] with right-hand side A[:n, n] in place (Gaussian
+    elimination, partial pivoting); returns the absolute determinant (0 when singular)."""
+    det = 1.0
+    for c in range(n):
+        p = c
+        best = abs(A[c, c])
+        for r in range(c + 1, n):
+            if abs(A[r, c]) > best:
+                best = abs(A[r, c])
+                p = r
+        if best == 0.0:
+            return 0.0
+        if p != c:
+            for k in range(n + 1):
+                t = A[c, k]
+                A[c, k] = A[p, k]
+                A[p, k] = t
+        det *= best
+        inv = 1.0 / A[c, c]
+        for r in range(c + 1, n):
+            f = A[r, c] * inv
+            if f != 0.0:
+                for k in range(c, n + 1):
+                    A[r, k] -= f * A[c, k]
+    for c in range(n - 1, -1, -1):
+        s = A[c, n]
+        for k in range(c + 1, n):
+            s -= A[c, k] * A[k, n]
+        A[c, n] = s / A[c, c]
+    return det
+
+
+@njit(cache=True, parallel=True, fastmath=FASTMATH)
+def mdbc_densities(x, y, z, rho, mass, kind, halo, pid, slot, wall, cell_start, fluid_before,
+                   near_fluid, ncx, ncy, ncz, ox, oy, oz, inv_cs, reach, C, is2d, extrapolation,
+                   rho_min):
+    """Set the density of every own boundary particle from its ghost point (module docstring).
+
+    Cells: the grid of the last sort (origin ``o*``, 1/cell size ``inv_cs``), sums over the fluid
+    particles in the cells within ``reach`` of the ghost's. Returns the number of ghosts that fell
+    back to the Shepard value (diagnostics)."""
+    n = x.shape[0]
+    nblocks = (n + BLOCK - 1) // BLOCK
+    h = C.h
+    inv_h = C.inv_h
+    nd = 3 if is2d else 4
+    fallback = np.zeros(nblocks, np.int64)
+    for b in prange(nblocks):
+        A = np.empty((4, 5))
+        for i in range(b * BLOCK, min(n, (b + 1) * BLOCK)):
+            if halo[i] != 0 or kind[i] == FLUID:
+                continue
+            s = slot[pid[i]]
+            if s < 0:
+                continue
+            wx = wall[s, 0]
+            wy = wall[s, 1]
+            wz = wall[s, 2]
+            if wx == 0.0 and wy == 0.0 and wz == 0.0:
+                continue
+            gx = x[i] + 2.0 * wx
+            gy = y[i] + 2.0 * wy
+            gz = z[i] + 2.0 * wz
+            ix = min(max(int(math.floor((gx - ox) * inv_cs)), 0), ncx - 1)
+            iy = min(max(int(math.floor((gy - oy) * inv_cs)), 0), ncy - 1)
+            iz = min(max(int(math.floor((gz - oz) * inv_cs)), 0), ncz - 1)
+            if near_fluid[(iz * ncy + iy) * ncx + ix] == 0:
+                rho[i] = max(C.rho0, rho_min)
+                continue
+            for r in range(4):
+                for k in range(5):
+                    A[r, k] = 0.0
+            x_lo = max(ix - reach, 0)
+            x_hi = min(ix + reach, ncx - 1)
+            for kz in range(max(iz - reach, 0), min(iz + reach, ncz - 1) + 1):
+                for ky in range(max(iy - reach, 0), min(iy + reach, ncy - 1) + 1):
+                    base = (kz * ncy + ky) * ncx
+                    if fluid_before[base + x_hi + 1] == fluid_before[base + x_lo]:
+                        continue
+                    for j in range(cell_start[base + x_lo], cell_start[base + x_hi + 1]):
+                        if kind[j] != FLUID:
+                            continue
+                        # dr = (x_j - x_g) / h; grad W at the ghost, times h: -F dr h^2
+                        drx = (x[j] - gx) * inv_h
+                        dry = (y[j] - gy) * inv_h
+                        drz = (z[j] - gz) * inv_h
+                        q2 = drx * drx + dry * dry + drz * drz
+                        if q2 >= 4.0:
+                            continue
+                        q = math.sqrt(q2)
+                        w = C.sigma * P.cubic_w(q)
+                        fq = C.sigma * P.cubic_dwdq(q) / q if q > 0.0 else 0.0
+                        mj = mass[j]
+                        vj = mj / rho[j]
+                        vw = vj * w
+                        # h grad_g W = -(dW/dq / q) dr  (dr points from the ghost to j)
+                        gwx = -fq * drx
+                        gwy = -fq * dry
+                        gwz = -fq * drz
+                        A[0, 0] += vw
+                        A[0, 1] += vw * drx
+                        A[0, nd] += mj * w
+                        A[1, 0] += vj * gwx
+                        A[1, 1] += vj * gwx * drx
+                        A[1, nd] += mj * gwx
+                        if is2d:
+                            A[0, 2] += vw * drz
+                            A[1, 2] += vj * gwx * drz
+                            A[2, 0] += vj * gwz
+                            A[2, 1] += vj * gwz * drx
+                            A[2, 2] += vj * gwz * drz
+                            A[2, nd] += mj * gwz
+                        else:
+                            A[0, 2] += vw * dry
+                            A[0, 3] += vw * drz
+                            A[1, 2] += vj * gwx * dry
+                            A[1, 3] += vj * gwx * drz
+                            A[2, 0] += vj * gwy
+                            A[2, 1] += vj * gwy * drx
+                            A[2, 2] += vj * gwy * dry
+                            A[2, 3] += vj * gwy * drz
+                            A[2, nd] += mj * gwy
+                            A[3, 0] += vj * gwz
+                            A[3, 1] += vj * gwz * drx
+                            A[3, 2] += vj * gwz * dry
+                            A[3, 3] += vj * gwz * drz
+                            A[3, nd] += mj * gwz
+            phi = A[0, 0]
+            if phi <= 0.0:
+                rho[i] = max(C.rho0, rho_min)
+                continue
+            shepard = A[0, nd] / phi
+            ok = False
+            if phi >= MDBC_MIN_KERNEL_SUM:
+                det = _solve(A, nd)
+                ok = det >= MDBC_MIN_DETERMINANT
+            if not ok:
+                fallback[b] += 1
+                rho[i] = max(shepard, C.rho0, rho_min)
+                continue
+            rho_g = A[0, nd]
+            # the solution's gradient rows are h grad rho; x_b - x_g = -2 wall
+            if is2d:
+                dgrad = -2.0 * (A[1, nd] * wx + A[2, nd] * wz) * inv_h
+            else:
+                dgrad = -2.0 * (A[1, nd] * wx + A[2, nd] * wy + A[3, nd] * wz) * inv_h
+            if extrapolation == 0:
+                rb = rho_g + dgrad
+            else:
+                pg = P.tait_pressure(rho_g, C.inv_rho0, C.b_coef, C.gamma)
+                pb = pg - 2.0 * C.rho0 * (C.gx * wx + C.gy * wy + C.gz * wz)
+                rb = P.tait_density(pb, C.rho0, C.b_coef, C.gamma)
+            rho[i] = max(rb, rho_min)
+    return int(fallback.sum())

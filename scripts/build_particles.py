@@ -68,6 +68,7 @@ from ccd.provenance import history_line
 from scripts.rasterise_buildings import rasterise_polygons
 from solvers.sph.params import c0_for
 from solvers.sph.particle_file import BOUNDARY, FLUID, boundary_layers_needed, write_particle_file
+from solvers.sph.walls import heightfield_walls
 
 log = logging.getLogger("build_particles")
 
@@ -193,8 +194,9 @@ def _axis_weights(n_lat, lat: Lattice, n_grid):
     return i0, (k - i0 * lat.down) / lat.down
 
 
-def sample_grid(lat: Lattice, spec: GridSpec, elevation, building_height):
-    """Ground (bilinear) and building height (cell holding the column) at the lattice columns."""
+def sample_grid(lat: Lattice, spec: GridSpec, elevation, building_height, building_id=None):
+    """Ground (bilinear) and building height (cell holding the column) at the lattice columns; with
+    ``building_id`` also the id of that cell (int32, -1 none) as a third value."""
     i0, fx = _axis_weights(lat.nx, lat, spec.nx)
     j0, fy = _axis_weights(lat.ny, lat, spec.ny)
     i1 = np.minimum(i0 + 1, spec.nx - 1)
@@ -209,20 +211,29 @@ def sample_grid(lat: Lattice, spec: GridSpec, elevation, building_height):
         ii = (2 * np.arange(lat.nx) + lat.down) // (2 * lat.down)
         jj = (2 * np.arange(lat.ny) + lat.down) // (2 * lat.down)
     bh = np.asarray(building_height, np.float64)[np.ix_(jj, ii)]
-    return ground, bh
+    if building_id is None:
+        return ground, bh
+    return ground, bh, np.asarray(building_id, np.int32)[np.ix_(jj, ii)]
 
 
 # --------------------------------------------------------------------------------------------------
 # numba kernels
 # --------------------------------------------------------------------------------------------------
 
-@njit(cache=True)
-def close_diagonal_gaps(K, building):
+def close_diagonal_gaps(K, building, ids=None):
     """Raise columns so that no two building columns touch only at a corner (see module doc).
 
-    ``K`` (int64 [ny, nx], top levels) and ``building`` (bool) are modified in place; returns the
-    number of raised columns.
+    ``K`` (int64 [ny, nx], top levels), ``building`` (bool) and ``ids`` (int32 building ids, the
+    raised column takes the id of the diagonal column whose top it reaches) are modified in place;
+    returns the number of raised columns.
     """
+    if ids is None:
+        ids = np.full(K.shape, -1, np.int32)
+    return _close_diagonal_gaps(K, building, ids)
+
+
+@njit(cache=True)
+def _close_diagonal_gaps(K, building, ids):
     ny, nx = K.shape
     raised = 0
     changed = True
@@ -238,15 +249,18 @@ def close_diagonal_gaps(K, building):
                     if not (building[ja, ia] and building[jb, ib]):
                         continue
                     w = min(K[ja, ia], K[jb, ib])
+                    wid = ids[ja, ia] if K[ja, ia] <= K[jb, ib] else ids[jb, ib]
                     kc, kd = K[jc, ic], K[jd, id_]
                     if max(kc, kd) >= w:
                         continue
                     if kc >= kd:
                         K[jc, ic] = w
                         building[jc, ic] = True
+                        ids[jc, ic] = wid
                     else:
                         K[jd, id_] = w
                         building[jd, id_] = True
+                        ids[jd, id_] = wid
                     raised += 1
                     changed = True
     return raised
@@ -319,13 +333,14 @@ def region_polygon(region: dict, lat: Lattice, source="config (tsunami.input_reg
 # --------------------------------------------------------------------------------------------------
 
 def generate_particles(spec: GridSpec, elevation, building_height, st: Settings,
-                       source="config (tsunami section)", grid_source="<grid>"):
+                       source="config (tsunami section)", grid_source="<grid>", building_id=None):
     """All particles of the city model and the input block.
 
-    ``elevation`` and ``building_height``: arrays ``[ny, nx]`` on ``spec`` (m). Returns
-    ``(arrays, attrs, counts, info)``: the particle arrays of :mod:`solvers.sph.particle_file` plus
-    ``part`` (0 ground, 1 wall, 2 roof, 3 side wall, -1 fluid), the file attributes, the counts by
-    kind and part, and diagnostics.
+    ``elevation`` and ``building_height``: arrays ``[ny, nx]`` on ``spec`` (m); ``building_id``:
+    the GRID's ``bid`` layer (int32, -1 none; default: no ids). Returns ``(arrays, attrs, counts,
+    info)``: the particle arrays of :mod:`solvers.sph.particle_file` with the wall geometry of
+    :mod:`solvers.sph.walls` (see the module docstring), plus ``part`` (0 ground, 1 wall, 2 roof,
+    3 side wall, -1 fluid), the file attributes, the counts by kind and part, and diagnostics.
     """
     elevation = np.asarray(elevation)
     if not np.all(np.isfinite(elevation)):
@@ -336,12 +351,14 @@ def generate_particles(spec: GridSpec, elevation, building_height, st: Settings,
     lat = make_lattice(spec, st.spacing, source)
     s, L = lat.s, st.layers
     tol = 1e-6 * s
-    ground, bh = sample_grid(lat, spec, elevation, building_height)
+    bid_grid = (np.full(np.shape(elevation), -1, np.int32) if building_id is None
+                else np.asarray(building_id, np.int32))
+    ground, bh, bid = sample_grid(lat, spec, elevation, building_height, bid_grid)
     surface = ground + bh
     K = np.floor((surface + tol) / s).astype(np.int64)
     G = np.floor((ground + tol) / s).astype(np.int64)
     building = K > G
-    n_closed = close_diagonal_gaps(K, building)
+    n_closed = close_diagonal_gaps(K, building, bid)
 
     # Input region and water surface.
     poly = region_polygon(st.region, lat, source)
@@ -416,6 +433,9 @@ def generate_particles(spec: GridSpec, elevation, building_height, st: Settings,
         arrays[a][nb:] = v
     arrays["kind"] = np.concatenate([np.full(nb, BOUNDARY, np.int8), np.full(nf, FLUID, np.int8)])
     arrays["part"] = part
+    arrays.update(_wall_geometry(arrays, nb, xs, ys, s, kmax, side,
+                                 np.pad(building, pw, constant_values=False),
+                                 np.pad(bid, pw, constant_values=-1), ground, pw))
 
     counts = {("fluid", "all"): nf}
     pc = np.bincount(part[:nb], minlength=4)
@@ -443,6 +463,34 @@ def generate_particles(spec: GridSpec, elevation, building_height, st: Settings,
     return arrays, attrs, counts, info
 
 
+def _wall_geometry(arrays, nb, xs, ys, s, ktop, side, building, bid, ground, pw) -> dict:
+    """The particle-file wall variables (:mod:`solvers.sph.walls`) of the boundary particles: the
+    solid is the heightfield of the columns' top voxels (``(ktop + 1/2) s``, trimmed tops at the
+    head level); ground particles (at or below their column's ground, outside buildings) mirror
+    their ghosts across the DEM's plane (its gradient at the column); ``building_id`` is the
+    column's building (walls and roofs), -1 for the ground and the side walls."""
+    i = np.rint((arrays["x"][:nb] - xs[0]) / s).astype(np.int64)
+    j = np.rint((arrays["y"][:nb] - ys[0]) / s).astype(np.int64)
+    part = arrays["part"][:nb]
+    gy, gx = np.gradient(ground, s) if min(ground.shape) > 1 else (np.zeros_like(ground),) * 2
+    gx = np.pad(gx, pw, mode="edge")
+    gy = np.pad(gy, pw, mode="edge")
+    on_ground = (part == GROUND) & ~building[j, i] & ~side[j, i]
+    wall, area = heightfield_walls((ktop + 0.5) * s, xs[0], ys[0], s, i, j, arrays["z"][:nb], 3,
+                                   ground=on_ground, gradient=(gx, gy))
+    n = arrays["x"].size
+    out = {}
+    for k, a in enumerate("xyz"):
+        out[f"wall_{a}"] = np.zeros(n)
+        out[f"wall_{a}"][:nb] = wall[:, k]
+        out[f"area_{a}"] = np.zeros(n)
+        out[f"area_{a}"][:nb] = area[:, k]
+    ids = np.full(n, -1, np.int32)
+    ids[:nb] = np.where(building[j, i] & (part != SIDE) & (part != GROUND), bid[j, i], -1)
+    out["building_id"] = ids
+    return out
+
+
 def write_counts(path, counts: dict, case: str):
     """Table 3.1 as CSV: case, kind, part, count."""
     from ccd.atomic import atomic_path
@@ -461,7 +509,7 @@ def build_particles(buildings_grid, elevation_path, particles_path, counts_path,
     """The rule: read the GRID layers, generate the particles, write the particle file and Table 3.1."""
     st = Settings.from_config(cfg, source)
     ds_e = read_grid(elevation_path, ["elevation"])
-    ds_b = read_grid(buildings_grid, ["building_height"])
+    ds_b = read_grid(buildings_grid, ["building_height", "building_id"])
     spec = ds_e.attrs["grid_spec"]
     if ds_b.attrs["grid_spec"] != spec:
         raise CCDError(buildings_grid, f"grid {ds_b.attrs['grid_spec']} differs from the elevation's {spec}",
@@ -470,7 +518,8 @@ def build_particles(buildings_grid, elevation_path, particles_path, counts_path,
              st.spacing, spec.dx, spec.nx, spec.ny, st.h, st.layers)
     arrays, attrs, counts, info = generate_particles(spec, ds_e["elevation"].values,
                                                      ds_b["building_height"].values, st, source,
-                                                     str(elevation_path))
+                                                     str(elevation_path),
+                                                     building_id=ds_b["building_id"].values)
     log.info("%s: %d fluid and %d boundary particles (%s); %d corners closed, %d trimmed above %.2f m; "
              "c0 = %.1f m/s, deepest water %.2f m", case, counts[("fluid", "all")], counts[("boundary", "all")],
              ", ".join(f"{p} {counts[('boundary', p)]}" for p in PARTS), info["closed_corners"],

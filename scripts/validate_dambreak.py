@@ -27,7 +27,8 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from scripts.validate_spheric2 import _logging, run_cli  # noqa: E402
+from scripts._validation import VARIANTS, run_cli  # noqa: E402
+from scripts._validation import setup_logging as _logging  # noqa: E402
 from solvers.sph import cases  # noqa: E402
 from solvers.sph.output import open_frames  # noqa: E402
 from solvers.sph.particle_file import write_particle_file  # noqa: E402
@@ -37,10 +38,6 @@ REFERENCE = {
     "Koshizuka & Oka (1996)": "koshizuka_oka1996_exp_front.txt",
     "Martin & Moyce (1952), a = 2.25 in": "martin_moyce1952_a2.25in.txt",
     "Martin & Moyce (1952), a = 1.125 in": "martin_moyce1952_a1.125in.txt",
-}
-VARIANTS = {
-    "default": [],
-    "study": ["--density-diffusion", "none", "--alpha", "0"],
 }
 G = 9.81
 log = logging.getLogger("validate_dambreak")

@@ -24,12 +24,12 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from scripts.validate_spheric2 import _logging, run_cli  # noqa: E402
+from scripts._validation import VARIANTS, run_cli  # noqa: E402
+from scripts._validation import setup_logging as _logging  # noqa: E402
 from solvers.sph import cases  # noqa: E402
 from solvers.sph.output import open_frames, read_csv_table  # noqa: E402
 from solvers.sph.particle_file import write_particle_file  # noqa: E402
 
-VARIANTS = {"default": [], "study": ["--density-diffusion", "none", "--alpha", "0"]}
 G = 9.81
 log = logging.getLogger("validate_hydrostatic")
 

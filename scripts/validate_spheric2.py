@@ -30,8 +30,6 @@ from __future__ import annotations
 import argparse
 import json
 import logging
-import os
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -42,6 +40,8 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+from scripts._validation import VARIANTS, peak_ratio, run_cli  # noqa: E402
+from scripts._validation import setup_logging as _logging  # noqa: E402
 from solvers.sph import cases  # noqa: E402
 from solvers.sph.output import open_frames, read_csv_table  # noqa: E402
 from solvers.sph.particle_file import write_particle_file  # noqa: E402
@@ -74,12 +74,13 @@ def build(out: Path, dx: float, hdx: float) -> tuple[Path, Path, dict]:
     inbox = (kind == 1) & (arrays["x"] > olo[0]) & (arrays["x"] < ohi[0]) & (arrays["z"] > 0) & (
         np.abs(arrays["y"] - yc) < 0.5 * (ohi[1] - olo[1]))
     face = float(arrays["x"][inbox].max()) + 0.5 * dx
-    rows = ["name,quantity,x,y,z"]
+    rows = ["name,quantity,x,y,z,nx,ny,nz,size"]
     for g, xa in s["gauges_x_aq"].items():
-        rows.append(f"{g},height,{x_front + xa!r},{yc!r},0.0")
-        rows.append(f"{g}_surface,surface,{x_front + xa!r},{yc!r},0.0")
+        rows.append(f"{g},height,{x_front + xa!r},{yc!r},0.0,0,0,0,0")
+        rows.append(f"{g}_surface,surface,{x_front + xa!r},{yc!r},0.0,0,0,0,0")
     for p, z in s["sensors_z"].items():
-        rows.append(f"{p},pressure,{face + 0.5 * dx!r},{yc!r},{z!r}")
+        # wall sensors on the box's face that meets the water (normal +x, into the fluid)
+        rows.append(f"{p},pressure,{face!r},{yc!r},{z!r},1,0,0,0")
     probes = out / "probes_in.csv"
     probes.write_text("\n".join(rows) + "\n")
     info = {"particles": int(kind.size), "fluid": int((kind == 0).sum()),
@@ -88,30 +89,26 @@ def build(out: Path, dx: float, hdx: float) -> tuple[Path, Path, dict]:
     return part, probes, info
 
 
-def run_cli(part: Path, run_dir: Path, end_time: float, solver_args: list[str],
-            threads: int | None, allow_failure: bool = False) -> int:
-    """Run the solver's command line (the code path of the Snakemake rule) in a subprocess.
-
-    ``allow_failure``: a run the solver stops (blow-up) is a result, not an error: its status is in
-    run_info.json and its last frame shows the state at failure."""
-    cmd = [sys.executable, "-m", "solvers.sph", "run", str(part), "--out", str(run_dir),
-           "--end-time", repr(end_time), "--checkpoint-minutes", "10", "--progress-seconds", "20",
-           *solver_args]
-    if threads:
-        cmd += ["--threads", str(threads)]
-    log.info("running: %s", " ".join(cmd))
-    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    rc = subprocess.run(cmd, check=not allow_failure, cwd=ROOT, env=env).returncode
-    if rc:
-        log.warning("the solver stopped this run (exit %d); see %s/run.log", rc, run_dir)
-    return rc
-
-
 def run_solver(part: Path, probes: Path, run_dir: Path, end_time: float, solver_args: list[str],
                threads: int | None, allow_failure: bool = False) -> int:
     return run_cli(part, run_dir, end_time, ["--probes", str(probes), "--probe-interval", "0.001",
-                                             "--frame-interval", "0.05", *solver_args], threads,
-                   allow_failure)
+                                             "--loads-interval", "0.001", "--frame-interval",
+                                             "0.05", *solver_args], threads, allow_failure)
+
+
+def box_force(run_dir: Path) -> dict | None:
+    """The streamwise force on the box (body 1, N) from loads.csv: its series and metrics."""
+    path = run_dir / "loads.csv"
+    if not path.exists():
+        return None
+    L = read_csv_table(path)
+    b = L["body"] == 1
+    if not b.any():
+        return None
+    t, fx = L["time"][b], L["Fx"][b]
+    return {"time": t, "Fx": fx, "peak_N": float(np.abs(fx).max()),
+            "t_peak": float(t[np.argmax(np.abs(fx))]),
+            "peak_ratio_raw_2ms": peak_ratio(t, fx)}
 
 
 def compare(run_dir: Path, t_max: float = 2.0) -> dict:
@@ -137,6 +134,11 @@ def compare(run_dir: Path, t_max: float = 2.0) -> dict:
                      "sim_peak": float(np.max(np.abs(ys))),
                      "t_sim_peak": float(te[sel][np.argmax(ys)]),
                      "t_exp_peak": float(te[sel][np.argmax(ye)])}
+        if name.startswith("P"):
+            # the raw series at the solver's samples (not resampled) for the usable-signal ratio
+            out[name]["peak_ratio_raw_2ms"] = peak_ratio(sim["time"], sim[name])
+            out[name]["peak_rel_error"] = out[name]["sim_peak"] / scale - 1.0
+            out[name]["t_peak_error_s"] = out[name]["t_sim_peak"] - out[name]["t_exp_peak"]
     return out
 
 
@@ -181,7 +183,6 @@ def conservation(run_dir: Path, attrs_case: dict) -> dict:
             "particle_steps_per_s": info["particle_steps_per_s"], "status": info["status"]}
 
 
-VARIANTS = {"default": [], "study": ["--density-diffusion", "none", "--alpha", "0"]}
 
 
 def main(argv=None) -> int:
@@ -194,6 +195,7 @@ def main(argv=None) -> int:
     ap.add_argument("--variant", action="append", choices=sorted(VARIANTS), default=None,
                     help="default (the solver's defaults) and/or study (no delta-SPH, alpha = 0)")
     ap.add_argument("--skip-run", action="store_true", help="only compare and plot existing runs")
+    ap.add_argument("--extra", default="", help="more solver options for every variant (studies)")
     ap.add_argument("--log", default=None)
     a = ap.parse_args(argv)
     _logging(a.log)
@@ -207,13 +209,18 @@ def main(argv=None) -> int:
         run_dir = out / v
         t0 = time.monotonic()
         if not a.skip_run:
-            run_solver(part, probes, run_dir, a.end_time, VARIANTS[v], a.threads,
-                       allow_failure=v != "default")
+            run_solver(part, probes, run_dir, a.end_time, VARIANTS[v] + a.extra.split(),
+                       a.threads, allow_failure=v != "default")
         metrics = compare(run_dir, t_max=t_cmp)
         cons = conservation(run_dir, attrs_case)
+        force = box_force(run_dir)
         result = {"case": "spheric_test2", "dx": a.dx, "hdx": a.hdx, "variant": v,
-                  "solver_args": VARIANTS[v], "build": info, "rms_0_2s": metrics, **cons,
-                  "script_wall_s": time.monotonic() - t0}
+                  "solver_args": VARIANTS[v] + a.extra.split(), "build": info,
+                  "rms_0_2s": metrics, **cons, "script_wall_s": time.monotonic() - t0}
+        if force is not None:
+            result["box_force"] = {k: v_ for k, v_ in force.items() if k not in ("time", "Fx")}
+            np.savetxt(out / f"box_force_{v}.csv", np.column_stack([force["time"], force["Fx"]]),
+                       delimiter=",", header="time_s,Fx_N", comments="")
         plot(run_dir, out / f"spheric2_{v}.png", metrics,
              f"SPHERIC Test 2, dx = {a.dx:g} m, h = {a.hdx:g} dx, {info['particles']} particles "
              f"({v}: {' '.join(VARIANTS[v]) or 'solver defaults'})", t_max=t_cmp)
@@ -225,15 +232,6 @@ def main(argv=None) -> int:
         log.info("%s: mass balance %.3g (relative), removed %d, wall crossings %d", v,
                  cons["mass_balance_rel"], cons["removed"], cons["max_wall_crossings_in_frames"])
     return 0
-
-
-def _logging(path):
-    handlers = [logging.StreamHandler(sys.stderr)]
-    if path:
-        Path(path).parent.mkdir(parents=True, exist_ok=True)
-        handlers.append(logging.FileHandler(path, mode="w"))
-    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s",
-                        handlers=handlers, force=True)
 
 
 if __name__ == "__main__":

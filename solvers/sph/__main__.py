@@ -1,7 +1,7 @@
 """Command line of the SPH solver.
 
     python -m solvers.sph run PARTICLES.nc --out DIR --end-time T [options]
-    python -m mpi4py -m solvers.sph run ...          (same code path; one rank until issue 7)
+    mpiexec -n N python -m mpi4py -m solvers.sph run ...   (same code path, k-d tree over N ranks)
 
 The time step is adaptive unless ``--dt`` is given; a fixed dt is checked against the CFL, force and
 viscous conditions at every step and the run stops with an error when it violates one. Physical and
@@ -34,6 +34,10 @@ PHYSICS = {  # CLI name -> (SPHParams field, type, help)
     "--delta": ("delta", float, "density diffusion coefficient (default 0.1)"),
     "--boundary-rho-floor": ("boundary_rho_floor", _onoff,
                              "on (default): boundary densities >= rho0 | off"),
+    "--boundary": ("boundary", str, "wall treatment: dbc (dynamic boundary particles, the study) | "
+                                    "mdbc (modified DBC, English et al. 2022)"),
+    "--mdbc-extrapolation": ("mdbc_extrapolation", str,
+                             "mdbc ghost -> boundary particle: gradient | hydrostatic"),
     "--cfl": ("cfl", float, "CFL number of the adaptive step and the fixed-step check (default 0.25)"),
     "--reach": ("reach", int, "cells per kernel support 2h, 1-3 (default 2)"),
     "--max-speed": ("max_speed", float, "stop when a fluid speed exceeds this, m/s (default c0)"),
@@ -65,6 +69,14 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--probes", default=None, help="probe CSV (name,quantity,x,y,z)")
     r.add_argument("--probe-interval", type=float, default=None,
                    help="simulated seconds between probe samples (default: every step)")
+    r.add_argument("--interpolation", choices=("linear", "shepard"), default="linear",
+                   help="probes and loads: first-order corrected (default) or Shepard "
+                        "interpolation of the fluid at a point (solvers/sph/interpolation.py)")
+    r.add_argument("--loads-interval", type=float, default=None,
+                   help="simulated seconds between load samples (loads.csv; default: every "
+                        "--diag-every steps and at every frame)")
+    r.add_argument("--no-loads", action="store_true",
+                   help="no loads.csv even when the particle file has the wall geometry")
     r.add_argument("--no-vtk", action="store_true", help="netCDF frames only")
     r.add_argument("--max-steps", type=int, default=None, help="stop after N steps of this run")
     r.add_argument("--threads", type=int, default=None, help="at most N numba threads (default NUMBA_NUM_THREADS; runs of fewer than 20000 "
@@ -116,6 +128,7 @@ def find_checkpoint(path) -> Path:
 
 
 def cmd_run(a) -> int:
+    from .boundaries import WallTable
     from .domain import default_domain
     from .output import load_checkpoint
     from .params import SPHParams
@@ -148,8 +161,10 @@ def cmd_run(a) -> int:
     opts = RunOptions(end_time=a.end_time, frame_interval=a.frame_interval, diag_every=a.diag_every,
                       checkpoint_every=a.checkpoint_every, checkpoint_minutes=a.checkpoint_minutes,
                       probe_interval=a.probe_interval, vtk=not a.no_vtk, max_steps=a.max_steps,
-                      progress_seconds=a.progress_seconds, threads=a.threads)
-    probes = Probes.from_csv(a.probes) if a.probes else None
+                      progress_seconds=a.progress_seconds, threads=a.threads,
+                      loads_interval=a.loads_interval, loads=not a.no_loads,
+                      interpolation=a.interpolation)
+    probes = Probes.from_csv(a.probes, a.interpolation) if a.probes else None
     restart = None
     if a.restart:
         ck = find_checkpoint(a.restart)
@@ -166,7 +181,8 @@ def cmd_run(a) -> int:
         arrays = {k[len("state_"):]: v for k, v in d.items() if k.startswith("state_")}
         state = ParticleState.from_arrays(arrays, pid=arrays["pid"])
         stored.c0 = float(d["c0"])
-        sim = Simulation(state, meta["attrs"], stored, domain=domain, source=meta["source"])
+        sim = Simulation(state, meta["attrs"], stored, domain=domain, source=meta["source"],
+                         walls=WallTable.from_checkpoint(d))
         sim.restore_clock(d)
         if Path(a.particles).resolve() != Path(meta["source"]).resolve():
             log.warning("restart: the checkpoint was made from %s, not %s", meta["source"],

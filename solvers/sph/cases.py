@@ -312,18 +312,36 @@ def dam_break_2d(column_width=0.1, dx=0.005, hdx=1.3, tank_length=None, column_h
                      case=case, wet_bed=wet_bed, obstacles=obstacles)
 
 
-# Buchner (2002), Zhou et al. (1999), Marrone et al. (2011): a column 2H wide and H = 0.6 m high in a
-# tank 5.366 H = 3.22 m long; pressure sensors on the far wall, 9 mm high, tops at 160 mm (P1) and
-# 584 mm (P2) above the floor (the positions of TrixiParticles.jl's validation of this case).
-BUCHNER = {"H": 0.6, "tank_length": 3.22, "sensor_size": 0.009,
-           "sensors_top": {"P1": 0.160, "P2": 0.584}}
+# 2D dam breaks against a wall with measured wall pressures: a column 2H wide and H high at one end of
+# a tank 5.366 H long. Sensors on the far wall: name -> height of the sensor's centre above the floor
+# (m), with the sensor's size (m). Buchner (2002) / Zhou et al. (1999) / Marrone et al. (2011): H =
+# 0.6 m, 9 mm sensors with tops at 160 and 584 mm (positions of TrixiParticles.jl's validation of
+# this case); Lobovsky et al. (2014): H = 0.3 m, sensors at 3, 30 and 80 mm (H/100, H/10, 8H/30, as
+# PySPH's dam_break_3d_lobovsky has them), read as points.
+WALL_DAM_BREAKS = {
+    "buchner": {"H": 0.6, "tank_length": 3.22, "sensor_size": 0.009,
+                "sensors": {"P1": 0.160 - 0.0045, "P2": 0.584 - 0.0045},
+                "data": {"P1": "buchner2002_dambreak_p1.csv", "P2": "buchner2002_dambreak_p2.csv"},
+                "source": "Buchner (2002)"},
+    "lobovsky": {"H": 0.3, "tank_length": 1.61, "sensor_size": 0.0,
+                 "sensors": {"P1": 0.003, "P3": 0.030, "P4": 0.080},
+                 "data": {"P1": "lobovsky2014_h300_p1.csv", "P3": "lobovsky2014_h300_p3.csv",
+                          "P4": "lobovsky2014_h300_p4.csv"},
+                 "source": "Lobovsky et al. (2014), H = 300 mm"},
+}
+BUCHNER = WALL_DAM_BREAKS["buchner"]
 
 
 def dam_break_wall_2d(dx=0.015, hdx=1.3, H=BUCHNER["H"], tank_length=BUCHNER["tank_length"]):
-    """2D dam break against a wall with wall-pressure measurements (Buchner 2002; Marrone et al.
-    2011): column 2H x H at one end of a tank 5.366 H long and 3 H high."""
-    return dam_break_2d(column_width=2.0 * H, column_height=H, tank_length=tank_length,
-                        tank_height=3.0 * H, dx=dx, hdx=hdx, case="dam_break_wall_2d")
+    """2D dam break against a wall with wall-pressure measurements (:data:`WALL_DAM_BREAKS`):
+    column 2H x H at one end of a tank 5.366 H long and 3 H high. The tank length is rounded to the
+    lattice (3.22 m is 214.7 spacings at H/40; TrixiParticles.jl rounds the same way) and recorded in
+    ``tank_length``; the column must fit (H a multiple of dx)."""
+    tl = round(tank_length / dx) * dx
+    arrays, attrs = dam_break_2d(column_width=2.0 * H, column_height=H, tank_length=tl,
+                                 tank_height=3.0 * H, dx=dx, hdx=hdx, case="dam_break_wall_2d")
+    attrs["tank_length"] = tl
+    return arrays, attrs
 
 
 # SPHERIC Test 2 (Kleefsman et al. 2005) in tank coordinates: x along the tank from the wall behind

@@ -436,57 +436,47 @@ def outside_box(x, y, z, kind, halo, lo0, lo1, lo2, hi0, hi1, hi2, flag):
 
 
 # ----------------------------------------------------------------------------------------------
-# probes (partial sums, so that ranks can add them)
+# water-depth probes (partial sums, so that ranks can add them; points: solvers.sph.interpolation)
 # ----------------------------------------------------------------------------------------------
 
 @njit(cache=True)
-def probe_pressure_sums(px, py, pz, x, y, z, rho, pres, mass, kind, halo, h, sigma):
-    """Shepard sums over own fluid particles at points (px, py, pz):
-    (sum p_b W V_b, sum W V_b) per point; p = num / den where den > 0."""
-    npt = px.shape[0]
-    num = np.zeros(npt)
-    den = np.zeros(npt)
-    h4 = 4.0 * h * h
-    for i in range(x.shape[0]):
-        if halo[i] != 0 or kind[i] != FLUID:
-            continue
-        for k in range(npt):
-            dx = px[k] - x[i]
-            dy = py[k] - y[i]
-            dz = pz[k] - z[i]
-            r2 = dx * dx + dy * dy + dz * dz
-            if r2 < h4:
-                wv = cubic_w(math.sqrt(r2) / h, sigma) * mass[i] / rho[i]
-                num[k] += pres[i] * wv
-                den[k] += wv
-    return num, den
-
-
-@njit(cache=True)
-def probe_column_sums(gx, gy, zs, x, y, z, rho, mass, kind, halo, h, sigma):
+def probe_column_sums(gx, gy, zs, x, y, z, rho, mass, kind, halo, h, sigma, order, cell_start,
+                      ncx, ncy, ncz, ox, oy, inv_cs, reach):
     """Kernel volume fraction phi(z) = sum V_b W along vertical lines at (gx, gy) sampled at zs
-    (own fluid particles); returns an array (n_gauges, n_z) to be summed over ranks."""
+    (own fluid particles, found in the columns of cells within ``reach`` of each line; ``order``:
+    the cell order of the particles, empty when the arrays are sorted); returns an array
+    (n_gauges, n_z) to be summed over ranks."""
     ng = gx.shape[0]
     nz = zs.shape[0]
     phi = np.zeros((ng, nz))
     h4 = 4.0 * h * h
     dz_s = zs[1] - zs[0] if nz > 1 else 1.0
-    for i in range(x.shape[0]):
-        if halo[i] != 0 or kind[i] != FLUID:
+    for g in range(ng):
+        ix = int(math.floor((gx[g] - ox) * inv_cs))
+        iy = int(math.floor((gy[g] - oy) * inv_cs))
+        x_lo = max(ix - reach, 0)
+        x_hi = min(ix + reach, ncx - 1)
+        if x_lo > x_hi:
             continue
-        for g in range(ng):
-            dx = gx[g] - x[i]
-            dy = gy[g] - y[i]
-            d2 = dx * dx + dy * dy
-            if d2 >= h4:
-                continue
-            half = math.sqrt(h4 - d2)
-            k0 = max(int(math.floor((z[i] - half - zs[0]) / dz_s)), 0)
-            k1 = min(int(math.ceil((z[i] + half - zs[0]) / dz_s)), nz - 1)
-            v = mass[i] / rho[i]
-            for k in range(k0, k1 + 1):
-                ddz = zs[k] - z[i]
-                r2 = d2 + ddz * ddz
-                if r2 < h4:
-                    phi[g, k] += v * cubic_w(math.sqrt(r2) / h, sigma)
+        for kz in range(ncz):
+            for ky in range(max(iy - reach, 0), min(iy + reach, ncy - 1) + 1):
+                base = (kz * ncy + ky) * ncx
+                for jj in range(cell_start[base + x_lo], cell_start[base + x_hi + 1]):
+                    i = order[jj] if order.shape[0] else jj
+                    if halo[i] != 0 or kind[i] != FLUID:
+                        continue
+                    dx = gx[g] - x[i]
+                    dy = gy[g] - y[i]
+                    d2 = dx * dx + dy * dy
+                    if d2 >= h4:
+                        continue
+                    half = math.sqrt(h4 - d2)
+                    k0 = max(int(math.floor((z[i] - half - zs[0]) / dz_s)), 0)
+                    k1 = min(int(math.ceil((z[i] + half - zs[0]) / dz_s)), nz - 1)
+                    v = mass[i] / rho[i]
+                    for k in range(k0, k1 + 1):
+                        ddz = zs[k] - z[i]
+                        r2 = d2 + ddz * ddz
+                        if r2 < h4:
+                            phi[g, k] += v * cubic_w(math.sqrt(r2) / h, sigma)
     return phi

@@ -1,9 +1,17 @@
-"""Pressure and water-height probes sampled during a run (gauges of the SPHERIC test, tide gauges).
+"""Probes sampled during a run: wall-pressure sensors, pressure and velocity points, water depths.
 
-Probe file: CSV with a header ``name,quantity,x,y,z`` (m); ``quantity`` is
+Probe file: CSV with a header ``name,quantity,x,y,z`` (m) and the optional columns ``nx,ny,nz``
+(a wall sensor's normal, pointing into the fluid) and ``size`` (m, the sensor's diameter);
+``quantity`` is
 
-``pressure``  Shepard interpolation of the fluid pressure at (x, y, z):
-              p = sum_b p_b W_b V_b / sum_b W_b V_b over fluid particles within 2h (0 when dry);
+``pressure``  the fluid pressure at (x, y, z) (Pa), interpolated as :mod:`solvers.sph.interpolation`
+              says (``linear``, first-order corrected, by default: a sensor on a wall sees fluid on
+              one side only), scaled down where the point is only partly wetted. With a normal the
+              point is a sensor on a wall, as a laboratory mounts one: (x, y, z) lies on the wall
+              face; with a ``size`` the reading is the mean over the sensor's face (its centre and
+              six points on the circle of radius size/3, in the wall plane; two points at +-size/3
+              in 2D). Column ``<name>_w``: the wetted fraction of :mod:`solvers.sph.interpolation`.
+``velocity``  the fluid velocity (Shepard), columns ``<name>_vx, _vy, _vz`` (m s-1) and ``<name>_w``.
 ``height``    water depth above z at (x, y): the kernel fluid volume fraction phi = sum_b V_b W_b
               integrated along the vertical line from z - 2h up (so a particle just above the floor
               counts whole): exactly the thickness of a horizontally uniform layer, films thinner
@@ -11,18 +19,24 @@ Probe file: CSV with a header ``name,quantity,x,y,z`` (m); ``quantity`` is
 ``surface``   the free-surface elevation above z: the highest point of the line where phi reaches
               0.5 (half the kernel support is water), minus z; 0 when dry or thinner than ~h.
 
-The sums are per rank and additive, so a decomposed run adds them before dividing.
+Every probe finds its particles through the cell list of the solver (the cells of the step, or cells
+built for the current positions when particles have left since). The sums are per rank and
+additive, so a decomposed run adds them before dividing.
 """
 
 from __future__ import annotations
 
 import csv
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from . import interpolation as I
 from . import kernels as K
+
+QUANTITIES = ("pressure", "velocity", "height", "surface")
 
 
 @dataclass
@@ -30,9 +44,22 @@ class Probes:
     names: list
     quantity: list
     xyz: np.ndarray
+    normal: np.ndarray | None = None   # [n, 3], zero rows for points without a wall
+    size: np.ndarray | None = None     # [n] sensor diameter (m), 0 for a point
+    interpolation: str = "linear"
+
+    def __post_init__(self):
+        n = len(self.names)
+        if self.normal is None:
+            self.normal = np.zeros((n, 3))
+        if self.size is None:
+            self.size = np.zeros(n)
+        if self.interpolation not in I.INTERPOLATION:
+            raise ValueError(f"probe interpolation {self.interpolation!r}: choose one of "
+                             f"{list(I.INTERPOLATION)}")
 
     @classmethod
-    def from_csv(cls, path) -> "Probes":
+    def from_csv(cls, path, interpolation: str = "linear") -> "Probes":
         path = Path(path)
         if not path.exists():
             raise ValueError(f"{path}: probe file does not exist")
@@ -40,43 +67,99 @@ class Probes:
             rows = list(csv.DictReader(ln for ln in f if not ln.startswith("#")))
         need = {"name", "quantity", "x", "y", "z"}
         if not rows or not need <= set(rows[0]):
-            raise ValueError(f"{path}: needs a header with columns {sorted(need)}")
-        names, qty, xyz = [], [], []
+            raise ValueError(f"{path}: needs a header with columns {sorted(need)} (optional: "
+                             "nx, ny, nz, size)")
+        names, qty, xyz, nrm, size = [], [], [], [], []
         for i, r in enumerate(rows, start=2):
-            if r["quantity"] not in ("pressure", "height", "surface"):
-                raise ValueError(f"{path}: line {i}: quantity {r['quantity']!r} must be pressure, "
-                                 "height or surface")
+            if r["quantity"] not in QUANTITIES:
+                raise ValueError(f"{path}: line {i}: quantity {r['quantity']!r} must be one of "
+                                 f"{', '.join(QUANTITIES)}")
             try:
                 xyz.append([float(r["x"]), float(r["y"]), float(r["z"])])
+                n = [float(r.get(k) or 0.0) for k in ("nx", "ny", "nz")]
+                sz = float(r.get("size") or 0.0)
             except ValueError:
-                raise ValueError(f"{path}: line {i}: x, y, z must be numbers") from None
+                raise ValueError(f"{path}: line {i}: x, y, z, nx, ny, nz and size must be "
+                                 "numbers") from None
+            norm = math.sqrt(sum(v * v for v in n))
+            if norm > 0:
+                n = [v / norm for v in n]
+            if sz < 0 or (sz > 0 and norm == 0):
+                raise ValueError(f"{path}: line {i}: a sensor size needs a wall normal (nx, ny, nz)"
+                                 " and must be >= 0")
             names.append(r["name"])
             qty.append(r["quantity"])
+            nrm.append(n)
+            size.append(sz)
         if len(set(names)) != len(names):
             raise ValueError(f"{path}: probe names must be unique")
-        return cls(names, qty, np.asarray(xyz, dtype=np.float64))
+        return cls(names, qty, np.asarray(xyz, dtype=np.float64), np.asarray(nrm, np.float64),
+                   np.asarray(size, np.float64), interpolation)
+
+    def columns(self) -> list[str]:
+        """The probe table's value columns, in order."""
+        cols = []
+        for n, q in zip(self.names, self.quantity):
+            if q == "pressure":
+                cols += [n, f"{n}_w"]
+            elif q == "velocity":
+                cols += [f"{n}_vx", f"{n}_vy", f"{n}_vz", f"{n}_w"]
+            else:
+                cols.append(n)
+        return cols
+
+    def _sensor_points(self, k: int, dim: int) -> np.ndarray:
+        """The sample points of probe k: its point, or the points on a sensor's face."""
+        p = self.xyz[k]
+        r = self.size[k] / 3.0
+        if r <= 0:
+            return p[None, :]
+        n = self.normal[k]
+        if dim == 2:
+            t = np.array([-n[2], 0.0, n[0]])
+            return np.array([p, p + r * t, p - r * t])
+        a = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+        t1 = np.cross(n, a)
+        t1 /= np.linalg.norm(t1)
+        t2 = np.cross(n, t1)
+        ang = np.arange(6) * np.pi / 3
+        ring = p + r * (np.cos(ang)[:, None] * t1 + np.sin(ang)[:, None] * t2)
+        return np.vstack([p, ring])
 
     def sample(self, sim) -> dict[str, float]:
         s = sim.state
         out = {}
-        pres_i = [i for i, q in enumerate(self.quantity) if q == "pressure"]
-        if pres_i:
-            pts = self.xyz[pres_i]
-            num, den = K.probe_pressure_sums(pts[:, 0].copy(), pts[:, 1].copy(), pts[:, 2].copy(),
-                                             s.x, s.y, s.z, s.rho, sim.pressure(), s.mass, s.kind,
-                                             s.halo, sim.h, sim.sigma)
-            tot = sim.domain.allreduce(np.concatenate([num, den]), "sum")
-            num, den = tot[: len(pres_i)], tot[len(pres_i):]
-            for k, i in enumerate(pres_i):
-                out[self.names[i]] = float(num[k] / den[k]) if den[k] > 0 else 0.0
+        pv = [k for k, q in enumerate(self.quantity) if q in ("pressure", "velocity")]
+        if pv:
+            pts = [self._sensor_points(k, sim.dim) for k in pv]
+            owner = np.concatenate([np.full(len(p), k) for k, p in zip(pv, pts)])
+            pts = np.vstack(pts)
+            order, start, grid, origin, cs = sim.sample_cells()
+            S = I.point_sums(pts[:, 0].copy(), pts[:, 1].copy(), pts[:, 2].copy(), s.x, s.y, s.z,
+                             s.vx, s.vy, s.vz, s.rho, sim.pressure(), s.mass, s.kind, s.halo,
+                             order, start, grid[0], grid[1], grid[2], origin[0], origin[1],
+                             origin[2], 1.0 / cs, sim.params.reach, 1.0 / sim.h, sim.sigma)
+            S = sim.domain.allreduce(S.ravel(), "sum").reshape(S.shape)
+            res = I.solve_sums(S, sim.dim == 2, I.INTERPOLATION[self.interpolation])
+            for k in pv:
+                r = res[owner == k].mean(axis=0)
+                n = self.names[k]
+                if self.quantity[k] == "pressure":
+                    out[n], out[f"{n}_w"] = float(r[0]), float(r[4])
+                else:
+                    out.update({f"{n}_vx": float(r[1]), f"{n}_vy": float(r[2]),
+                                f"{n}_vz": float(r[3]), f"{n}_w": float(r[4])})
         h_i = [i for i, q in enumerate(self.quantity) if q in ("height", "surface")]
         if h_i:
             pts = self.xyz[h_i]
             top = float(sim.box_hi[2])
             dz = 0.25 * sim.dx
             zs = np.arange(pts[:, 2].min() - 2.0 * sim.h, top + dz, dz)
+            order, start, grid, origin, cs = sim.sample_cells()
             phi = K.probe_column_sums(pts[:, 0].copy(), pts[:, 1].copy(), zs, s.x, s.y, s.z, s.rho,
-                                      s.mass, s.kind, s.halo, sim.h, sim.sigma)
+                                      s.mass, s.kind, s.halo, sim.h, sim.sigma, order, start,
+                                      grid[0], grid[1], grid[2], origin[0], origin[1], 1.0 / cs,
+                                      sim.params.reach)
             phi = sim.domain.allreduce(phi.ravel(), "sum").reshape(phi.shape)
             for k, i in enumerate(h_i):
                 z0 = pts[k, 2]
@@ -85,7 +168,7 @@ class Probes:
                 else:
                     sel = zs >= z0 - 2.0 * sim.h
                     out[self.names[i]] = float(np.trapezoid(phi[k][sel], zs[sel]))
-        return {n: out[n] for n in self.names}
+        return {c: out[c] for c in self.columns()}
 
 
 def surface_height(zs: np.ndarray, phi: np.ndarray, z0: float) -> float:

@@ -16,6 +16,9 @@ import numpy as np
 from . import __version__
 from .output import (DIAG_COLUMNS, DIAG_UNITS, CsvTable, FrameWriter, atomic_write_bytes,
                      save_checkpoint)
+from .loads import COLUMNS as LOAD_COLUMNS
+from .loads import UNITS as LOAD_UNITS
+from .loads import Loads
 from .solver import SPHError
 
 log = logging.getLogger("solvers.sph")
@@ -32,6 +35,9 @@ class RunOptions:
     checkpoint_minutes: float | None = None  # wall-clock minutes between checkpoints
     keep_checkpoints: int = 2                # periodic checkpoints kept (the final one always)
     probe_interval: float | None = None      # None: every step
+    loads_interval: float | None = None      # None: every diag_every steps (and at every frame)
+    loads: bool = True                       # building/body loads when the file has wall geometry
+    interpolation: str = "linear"            # probes and loads: "linear" | "shepard"
     vtk: bool = True
     max_steps: int | None = None             # stop after this many steps of this invocation
     progress_seconds: float = 5.0            # wall seconds between progress lines
@@ -40,7 +46,7 @@ class RunOptions:
     def __post_init__(self):
         if not self.end_time > 0:
             raise ValueError(f"--end-time {self.end_time} must be positive")
-        for k in ("frame_interval", "checkpoint_minutes", "probe_interval"):
+        for k in ("frame_interval", "checkpoint_minutes", "probe_interval", "loads_interval"):
             v = getattr(self, k)
             if v is not None and not v > 0:
                 raise ValueError(f"{k}={v} must be positive")
@@ -69,8 +75,18 @@ def run(sim, out_dir, opts: RunOptions, probes=None, restart: dict | None = None
                  header_note="units: " + ", ".join(f"{k} [{u}]" for k, u in DIAG_UNITS.items()))
     ptab = None
     if probes is not None:
-        ptab = table(out / "probes.csv", ["time"] + probes.names, restart_time=t_restart,
-                     header_note="probe values: pressure [Pa], height and surface [m]")
+        ptab = table(out / "probes.csv", ["time"] + probes.columns(), restart_time=t_restart,
+                     header_note="probe values: pressure [Pa], velocity [m/s], height and surface "
+                                 "[m], *_w wetted fraction [1]")
+    loads = ltab = None
+    if opts.loads and getattr(sim, "walls", None) is not None:
+        loads = Loads(sim, opts.interpolation)
+        if loads.empty:
+            loads = None
+        else:
+            ltab = table(out / "loads.csv", LOAD_COLUMNS, restart_time=t_restart,
+                         header_note="loads of the water on each body (building_id); units: " +
+                                     ", ".join(f"{k} [{u}]" for k, u in LOAD_UNITS.items()))
     info = {"version": __version__, "source": sim.source, "out": str(out), "history": history,
             "params": sim.params.to_dict(), "c0": sim.c0, "dim": sim.dim, "dx": sim.dx, "h": sim.h,
             "run_options": {k: getattr(opts, k) for k in opts.__dataclass_fields__},
@@ -79,12 +95,14 @@ def run(sim, out_dir, opts: RunOptions, probes=None, restart: dict | None = None
         frame_index = int(restart["frame_index"])
         next_frame = float(restart["next_frame_time"])
         next_probe = float(restart["next_probe_time"])
+        next_loads = float(restart.get("next_loads_time", sim.t))
         if root:
             frames.restart_at(frame_index)
     else:
         frame_index = 0
         next_frame = opts.frame_interval if opts.frame_interval else math.inf
         next_probe = 0.0
+        next_loads = 0.0
         if root:  # a fresh run into a used folder: the old frames and checkpoints are stale
             frames.restart_at(0)
             for f in (out / "checkpoints").glob("ckpt_*.npz"):
@@ -106,7 +124,8 @@ def run(sim, out_dir, opts: RunOptions, probes=None, restart: dict | None = None
     def bookkeeping(index=None):
         return {"frame_index": frame_index if index is None else index,
                 "next_frame_time": next_frame,
-                "next_probe_time": next_probe, "fluid_mass_initial": m_initial,
+                "next_probe_time": next_probe, "next_loads_time": next_loads,
+                "fluid_mass_initial": m_initial,
                 "version": __version__}
 
     def checkpoint(final=False, index=None):
@@ -130,10 +149,23 @@ def run(sim, out_dir, opts: RunOptions, probes=None, restart: dict | None = None
             ptab.write(row)
             next_probe = (sim.t + opts.probe_interval) if opts.probe_interval else sim.t
 
+    def sample_loads(force=False):
+        nonlocal next_loads
+        if loads is None:
+            return
+        due = (sim.t >= next_loads - 1e-12) if opts.loads_interval else (
+            force or sim.step_count % opts.diag_every == 0)
+        if due:
+            for row in loads.sample(sim):
+                ltab.write(row)
+            if opts.loads_interval:
+                next_loads = sim.t + opts.loads_interval
+
     if not restart:
         write_frame()
         diag.write(sim.diagnostics())
         sample_probes()
+        sample_loads(force=True)
 
     n_particles = sim.state.n
     threads = sim.use_threads(opts.threads)
@@ -174,6 +206,7 @@ def run(sim, out_dir, opts: RunOptions, probes=None, restart: dict | None = None
             if wrote_frame or sim.step_count % opts.diag_every == 0:
                 diag.write(sim.diagnostics())
             sample_probes()
+            sample_loads(force=wrote_frame)
             if (opts.checkpoint_every and sim.step_count - last_ckpt_step >= opts.checkpoint_every) or (
                     opts.checkpoint_minutes and
                     time.monotonic() - last_ckpt_wall >= 60.0 * opts.checkpoint_minutes):
@@ -218,8 +251,9 @@ def run(sim, out_dir, opts: RunOptions, probes=None, restart: dict | None = None
         if root:
             atomic_write_bytes(out / "run_info.json", json.dumps(info, indent=1, default=str).encode())
         diag.close()
-        if ptab is not None:
-            ptab.close()
+        for t in (ptab, ltab):
+            if t is not None:
+                t.close()
     log.info("done: t=%.6g s, %d steps in %.1f s wall (%.3g particle-steps/s), %d frames, "
              "%d particles removed", sim.t, steps_here, wall, info["particle_steps_per_s"] or 0,
              frame_index, d["removed"])

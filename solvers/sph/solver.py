@@ -39,6 +39,7 @@ from .state import ParticleState, Workspace
 log = logging.getLogger("solvers.sph")
 PARALLEL_MIN = 20000  # particles from which threads pay off
 PARALLEL_CHUNK = 8  # blocks of 64 particles per dynamic chunk of the rate loop
+_NO_ORDER = np.zeros(0, np.int32)
 
 
 class SPHError(ValueError):
@@ -110,6 +111,7 @@ class Simulation:
         self.removed_mass = 0.0
         self.ws = Workspace()
         self.grid = None
+        self._cells_valid = False
         self._cell_start = np.zeros(0, np.int32)
         self._fluid_before = np.zeros(0, np.int32)
         self._near_fluid = np.zeros(0, np.uint8)
@@ -162,10 +164,9 @@ class Simulation:
                              "must be 0 -- fix the particle file")
 
     # ------------------------------------------------------------------ cells
-    def _sort(self) -> None:
+    def _grid_now(self):
+        """(origin, (ncx, ncy, ncz)) of the cell grid over the particles held now."""
         s = self.state
-        n = s.n
-        self.ws.ensure(n)
         cs = self.cell_size
         lo = np.array([s.x.min(), s.y.min(), s.z.min()])
         hi = np.array([s.x.max(), s.y.max(), s.z.max()])
@@ -176,10 +177,37 @@ class Simulation:
             origin[1] = lo[1] - 0.5 * cs
             counts[1] = 1
         ncx, ncy, ncz = (int(c) for c in counts)
-        ncells = ncx * ncy * ncz
-        if ncells >= 2 ** 31 - 1:
+        if ncx * ncy * ncz >= 2 ** 31 - 1:
             raise SPHError(f"cell grid of {ncx} x {ncy} x {ncz} cells is too large -- fix: a smaller "
                            "domain box (particles outside it are removed)")
+        return origin, (ncx, ncy, ncz)
+
+    def sample_cells(self):
+        """Cells in which the probes and loads find particles: ``(order, cell_start, (ncx, ncy,
+        ncz), origin, cell_size)``. The step's own cells serve while no particle has left since the
+        sort (particles move less than the cell skin in a step); otherwise cells are built for the
+        current positions without reordering the state (``order``: the particles in cell order;
+        empty when the state itself is in cell order)."""
+        if self.grid is not None and self._cells_valid:
+            return _NO_ORDER, self._cell_start, self.grid, self.grid_origin, self.cell_size
+        s = self.state
+        origin, (ncx, ncy, ncz) = self._grid_now()
+        ncells = ncx * ncy * ncz
+        cell = np.empty(s.n, np.int32)
+        order = np.empty(s.n, np.int32)
+        start = np.zeros(ncells + 1, np.int32)
+        K.cell_indices(s.x, s.y, s.z, origin[0], origin[1], origin[2], 1.0 / self.cell_size, ncx,
+                       ncy, ncz, cell)
+        K.counting_sort(cell, s.kind, ncells, order, start, np.zeros(ncells + 1, np.int32))
+        return order, start, (ncx, ncy, ncz), origin, self.cell_size
+
+    def _sort(self) -> None:
+        s = self.state
+        n = s.n
+        self.ws.ensure(n)
+        cs = self.cell_size
+        origin, (ncx, ncy, ncz) = self._grid_now()
+        ncells = ncx * ncy * ncz
         if self._cell_start.shape[0] != ncells + 1:
             self._cell_start = np.zeros(ncells + 1, np.int32)
             self._fluid_before = np.zeros(ncells + 1, np.int32)
@@ -196,6 +224,7 @@ class Simulation:
                        ws.cell)
         self.grid = (ncx, ncy, ncz)
         self.grid_origin = origin
+        self._cells_valid = True
 
     # ------------------------------------------------------------------ rates
     def _set_boundary(self) -> None:
@@ -304,6 +333,7 @@ class Simulation:
             self.removed += cnt
             self.removed_mass += float(s.mass[out].sum())
             s.keep(~out)
+            self._cells_valid = False
 
     def check(self) -> None:
         """Stop on NaN, runaway speed or density outside the band (message: step, particle, where)."""

@@ -1,0 +1,137 @@
+"""Wall geometry for the wall treatments and the loads (solvers/sph/walls.py), from the CCD GRID
+(arrow vi) and from the laboratory builders: ghost points, normals and exposed-face areas."""
+
+import math
+
+import numpy as np
+import pytest
+
+from ccd.grid import GridSpec
+from scripts.build_particles import Settings, generate_particles
+from solvers.sph import cases
+from solvers.sph.boundaries import WallTable
+from solvers.sph.params import SPHParams
+from solvers.sph.particle_file import read_particle_file, write_particle_file
+from solvers.sph.solver import Simulation
+from solvers.sph.state import ParticleState
+
+
+def _settings(**kw):
+    cfg = {"particle_spacing": 1.0, "input_region": {"box": {"xmin": 0, "ymin": 0, "xmax": 3,
+                                                             "ymax": 30}},
+           "water": {"height": 2.0}, "initial_velocity": [1.0, 0.0, 0.0]}
+    cfg.update(kw)
+    return Settings.from_config(cfg)
+
+
+def _boundary(a, x, y, z):
+    b = np.flatnonzero((a["kind"] == 1) & (a["x"] == x) & (a["y"] == y) & (a["z"] == z))
+    assert b.size == 1, (x, y, z)
+    i = b[0]
+    return (np.array([a["wall_x"][i], a["wall_y"][i], a["wall_z"][i]]),
+            np.array([a["area_x"][i], a["area_y"][i], a["area_z"][i]]), int(a["building_id"][i]))
+
+
+def test_ground_normals_and_ghosts_follow_the_dem_slope():
+    """A plane sloping 1:10 up towards +x on a 1 m GRID: every ground particle's ghost is mirrored
+    across the plane through its column's top along the DEM normal (-0.1, 0, 1)/sqrt(1.01)."""
+    spec = GridSpec(0.0, 0.0, 1.0, 31, 31)
+    xx = np.arange(31.0)[None, :] * np.ones((31, 1))
+    e = 10.0 + 0.1 * xx
+    a, at, c, info = generate_particles(spec, e, np.zeros_like(e), _settings())
+    n = np.array([-0.1, 0.0, 1.0]) / math.sqrt(1.01)
+    checked = 0
+    for x in (10.0, 15.0, 20.0):
+        for z in range(5, 14):
+            b = np.flatnonzero((a["kind"] == 1) & (a["x"] == x) & (a["y"] == 15.0) & (a["z"] == z))
+            if not b.size:
+                continue
+            w, area, body = _boundary(a, x, 15.0, float(z))
+            K = info["K"][15, int(x)]
+            # distance along the normal to the plane through the column top (K + 1/2) s
+            assert np.allclose(w, ((K + 0.5) - z) * n[2] * n, atol=1e-12)
+            assert body == -1
+            checked += 1
+    assert checked >= 6
+
+
+def test_building_walls_corners_and_roof_edges():
+    """A 5 x 5 m building 6 m high on flat ground (1 m lattice): a mid-face wall particle mirrors
+    across its face; a particle on the vertical corner edge has two exposed faces and its ghost
+    across one of them; a roof-edge particle mirrors upwards; areas point out of the building."""
+    spec = GridSpec(0.0, 0.0, 1.0, 31, 31)
+    e = np.zeros((31, 31))
+    bh = np.zeros_like(e)
+    bh[10:15, 10:15] = 6.0                      # columns x, y = 10..14
+    bid = np.full(e.shape, -1, np.int32)
+    bid[10:15, 10:15] = 42
+    a, at, c, info = generate_particles(spec, e, bh, _settings(), building_id=bid)
+    # mid-face of the +x wall at mid-height: ghost at +s (mirror across x = 14.5)
+    w, area, body = _boundary(a, 14.0, 12.0, 3.0)
+    assert np.allclose(w, [0.5, 0, 0]) and np.allclose(area, [1.0, 0, 0]) and body == 42
+    # corner edge (x = 14, y = 14) at mid-height: two faces exposed (+x, +y), ghost across one
+    w, area, body = _boundary(a, 14.0, 14.0, 3.0)
+    assert np.allclose(area, [1.0, 1.0, 0.0]) and body == 42
+    assert np.isclose(np.linalg.norm(w), 0.5) and (np.allclose(w, [0.5, 0, 0]) or
+                                                   np.allclose(w, [0, 0.5, 0]))
+    # roof edge (x = 14, y = 12, z = 6, the top layer): the ghost goes up, faces up and +x
+    w, area, body = _boundary(a, 14.0, 12.0, 6.0)
+    assert np.allclose(w, [0, 0, 0.5]) and np.allclose(area, [1.0, 0, 1.0]) and body == 42
+    # a wall particle below the ground of its neighbour (z = -1) has no exposed face
+    w, area, body = _boundary(a, 14.0, 12.0, -1.0)
+    assert np.allclose(area, 0.0)
+    # roof area and wall area of the building add up to its surface above the ground
+    bld = a["building_id"] == 42
+    A = np.column_stack([a["area_x"], a["area_y"], a["area_z"]])[bld]
+    assert A[:, 2].sum() == pytest.approx(25.0)             # the 5 x 5 roof
+    assert A[:, 0].clip(min=0).sum() == pytest.approx(5 * 6)  # the +x face, 5 m wide, 6 m high
+    assert np.allclose(A.sum(axis=0)[:2], 0.0)              # closed: opposite faces cancel
+    # ground particles take no building id
+    assert np.all(a["building_id"][(a["kind"] == 1) & ~bld] == -1)
+
+
+def test_tank_corner_ghost_is_mirrored_through_the_corner():
+    a, at = cases.hydrostatic_tank_2d(width=0.02, depth=0.01, dx=0.005)
+    b = np.flatnonzero((a["kind"] == 1) & np.isclose(a["x"], -0.0025) & np.isclose(a["z"], -0.0025))
+    assert b.size == 1
+    i = b[0]
+    assert (a["wall_x"][i], a["wall_z"][i]) == (pytest.approx(0.0025), pytest.approx(0.0025))
+    assert a["area_x"][i] == 0 and a["area_z"][i] == 0           # a corner voxel: no open face
+    # the floor's top layer faces up, the right wall's first layer faces -x
+    f = (a["kind"] == 1) & np.isclose(a["z"], -0.0025) & (a["x"] > 0) & (a["x"] < 0.02)
+    assert np.allclose(a["area_z"][f], 0.005) and np.allclose(a["wall_z"][f], 0.0025)
+    r = (a["kind"] == 1) & np.isclose(a["x"], 0.0225) & (a["z"] > 0) & (a["z"] < 0.015)
+    assert np.allclose(a["area_x"][r], -0.005) and np.all(a["building_id"][r] == cases.WALLS["x+"])
+
+
+def test_sizes_off_the_lattice_are_an_error_not_a_silent_snap():
+    with pytest.raises(ValueError, match="not a whole number of spacings.*fix"):
+        cases.tank_case(2, ((0, 0, 0), (0.3, 0, 0.2)), ((0, 0, 0), (0.1, 0, 0.0975)), 0.01)
+    with pytest.raises(ValueError, match="thinner than one particle layer"):
+        cases.dam_break_2d(column_width=0.1, dx=0.01, wet_bed=0.004)
+    # obstacles of any height, and a wet bed of whole layers
+    a, at = cases.dam_break_2d(column_width=0.1, dx=0.01, wet_bed=0.02,
+                               obstacles=[((0.25, 0, 0), (0.28, 0, 0.05))])
+    f = a["kind"] == 0
+    bed = f & (a["x"] > 0.1)
+    assert set(np.round(a["z"][bed], 6)) == {0.005, 0.015}
+    assert not np.any(bed & (a["x"] > 0.25) & (a["x"] < 0.28))   # no water inside the obstacle
+    assert np.any(a["building_id"] == 1)
+
+
+def test_mdbc_refuses_a_particle_file_without_wall_geometry(tmp_path):
+    a, at = cases.hydrostatic_tank_2d(width=0.05, depth=0.02, dx=0.005)
+    plain = {k: v for k, v in a.items() if not k.startswith(("wall_", "area_", "building"))}
+    path = write_particle_file(tmp_path / "old.nc", plain, at)
+    with pytest.raises(ValueError, match="needs the wall geometry.*rebuild the particle file"):
+        Simulation.from_particle_file(path, SPHParams(boundary="mdbc"))
+    # the same file runs the study's dynamic boundary
+    Simulation.from_particle_file(path, SPHParams(boundary="dbc"))
+    # a file with the geometry round-trips it
+    path = write_particle_file(tmp_path / "new.nc", a, at)
+    arrays, _ = read_particle_file(path)
+    t = WallTable.from_arrays(arrays, arrays["kind"])
+    b = a["kind"] == 1
+    assert np.array_equal(t.wall[:, 2], a["wall_z"][b]) and np.array_equal(t.body, a["building_id"][b])
+    sim = Simulation(ParticleState.from_arrays(arrays), at, SPHParams(boundary="mdbc"), walls=t)
+    assert sim.halo_extra == pytest.approx(2 * t.max_offset_xy())

@@ -73,7 +73,7 @@ class Loads:
                                        1.0 / sim.h, sim.sigma, sim.dim == 2, self.mode)
             f = -p[:, None] * w.area[slot]
             m = np.cross(q, f)
-            a = np.linalg.norm(w.area[slot], axis=1)
+            a = np.abs(w.area[slot]).sum(axis=1)     # the faces are axis-aligned voxel faces
             for k in range(3):
                 sums[:, k] = np.bincount(bi, f[:, k], nb)
                 sums[:, 3 + k] = np.bincount(bi, m[:, k], nb)

@@ -117,7 +117,7 @@ def _heightfield_walls(top, x0, y0, s, ci, cj, z, is2d, ground, grad_x, grad_y, 
                 qx = 0.0 if di == 0 else (di - 0.5 * (1 if di > 0 else -1)) * s
                 qz = max(top[jj, ii], zp) - zp
                 d2 = qx * qx + qy * qy + qz * qz
-                if d2 < best - tol * tol:
+                if d2 < best - 1e-6 * s * s:   # a tie (to round-off) keeps the column's top
                     best = d2
                     bx = qx
                     by = qy

@@ -1,0 +1,81 @@
+"""Wall-pressure sensors and the loads on bodies (solvers/sph/probes.py, interpolation.py, loads.py)
+against hydrostatics, the analytic answer of a tank at rest."""
+
+import numpy as np
+import pytest
+
+from solvers.sph import cases
+from solvers.sph.boundaries import WallTable
+from solvers.sph.loads import Loads
+from solvers.sph.params import SPHParams
+from solvers.sph.probes import Probes
+from solvers.sph.solver import Simulation
+from solvers.sph.state import ParticleState
+
+G = 9.81
+RHO = 1000.0
+
+
+def _sim(arrays, attrs, **params):
+    sim = Simulation(ParticleState.from_arrays(arrays), attrs, SPHParams(**params),
+                     walls=WallTable.from_arrays(arrays, arrays["kind"]))
+    sim.use_threads(1)
+    return sim
+
+
+def test_wall_sensors_and_wall_force_in_a_tank_at_rest(tmp_path):
+    """Still water H = 0.1 m deep, dx = H/10, 1 s of settling with the defaults (mDBC): sensors on
+    the side wall read rho g (H - z) within 2 % (below the top 3 layers, where the pressure is
+    within 30 % of zero and the free surface's kernel truncation dominates), the force on each side
+    wall is rho g H^2 / 2 per unit width within 2 % and acts at H/3 above the floor (its moment
+    about the wall's base), the floor carries the weight of the water within 2 %."""
+    H, W, dx = 0.1, 0.1, 0.01
+    arrays, attrs = cases.hydrostatic_tank_2d(width=W, depth=H, dx=dx)
+    sim = _sim(arrays, attrs)
+    while sim.t < 1.0:
+        sim.step()
+    csv = tmp_path / "p.csv"
+    zs = (0.01, 0.03, 0.05, 0.07)
+    csv.write_text("name,quantity,x,y,z,nx,ny,nz\n" + "".join(
+        f"w{k},pressure,{W},0,{z},-1,0,0\n" for k, z in enumerate(zs)))
+    vals = Probes.from_csv(csv).sample(sim)
+    for k, z in enumerate(zs):
+        assert vals[f"w{k}"] == pytest.approx(RHO * G * (H - z), rel=0.02), (z, vals[f"w{k}"])
+        assert vals[f"w{k}_w"] == pytest.approx(1.0, abs=0.05)      # fully wetted
+    rows = {r["body"]: r for r in Loads(sim).sample(sim)}
+    f_wall = RHO * G * H ** 2 / 2
+    east, west, floor = rows[cases.WALLS["x+"]], rows[cases.WALLS["x-"]], rows[cases.FLOOR]
+    assert east["Fx"] == pytest.approx(f_wall, rel=0.02)
+    assert west["Fx"] == pytest.approx(-f_wall, rel=0.02)
+    assert floor["Fz"] == pytest.approx(-RHO * G * H * W, rel=0.02)
+    # moment about the east wall's base point P = (W, 0, 0): M_P = M - P x F; for F = (Fx, 0, 0)
+    # at height z_c, M_P,y = Fx z_c with z_c = H/3
+    P = np.array([W, 0.0, 0.0])
+    F = np.array([east["Fx"], east["Fy"], east["Fz"]])
+    M = np.array([east["Mx"], east["My"], east["Mz"]]) - np.cross(P, F)
+    assert M[1] / F[0] == pytest.approx(H / 3, rel=0.05)
+
+
+def test_load_integration_against_a_hand_computed_pressure_field():
+    """A box obstacle (0.06 x 0.04 x 0.05 m) under 0.08 m of water at rest at t = 0 (the builder's
+    exactly hydrostatic densities): with the pressure field p = rho g (H - z) the integral of
+    -p n over the box's wetted faces is (0, 0, -rho g (H - h) A_roof) (no face under the box), over
+    the x+ tank wall rho g H^2 W / 2, with the lattice's discrete face areas; the linear
+    interpolation reproduces a linear field to round-off where its support is full."""
+    H, h, dx = 0.08, 0.05, 0.01
+    lo, hi = (0.0, 0.0, 0.0), (0.2, 0.1, 0.12)
+    box = ((0.07, 0.03, 0.0), (0.13, 0.07, h))
+    arrays, attrs = cases.tank_case(3, (lo, hi), (lo, (0.2, 0.1, H)), dx, obstacles=[box])
+    # exact linear field: the initial densities are hydrostatic for the Tait law; the probe reads p
+    sim = _sim(arrays, attrs)
+    rows = {r["body"]: r for r in Loads(sim).sample(sim)}
+    b = rows[1]
+    roof = 0.06 * 0.04
+    assert b["Fz"] == pytest.approx(-RHO * G * (H - h) * roof, rel=0.01)
+    # the horizontal forces on opposite faces cancel (equal areas, same pressures)
+    assert abs(b["Fx"]) < 1e-3 * RHO * G * H * 0.04 * h
+    assert abs(b["Fy"]) < 1e-3 * RHO * G * H * 0.06 * h
+    east = rows[cases.WALLS["x+"]]
+    assert east["Fx"] == pytest.approx(RHO * G * H ** 2 / 2 * 0.1, rel=0.02)
+    assert b["p_max"] == pytest.approx(RHO * G * (H - 0.5 * dx), rel=0.02)   # its lowest faces
+    assert b["wetted_area"] == pytest.approx(roof + 2 * (0.06 + 0.04) * h, rel=1e-9)

@@ -22,6 +22,22 @@ DAMAGE_FIELDS: dict[str, tuple[str, int, int, str, str]] = {
     "collapsed": ("L", 1, 0, "1", "True when drift_max exceeds the threshold r0"),
 }
 
+# Attributes of the building-load layer of a case (scripts/building_loads.py, from the SPH loads).
+LOAD_FIELDS: dict[str, tuple[str, int, int, str, str]] = {
+    "wetted": ("L", 1, 0, "1", "True when the water touched the building in the SPH run"),
+    "f_h_max": ("F", 16, 3, "N", "maximum horizontal force of the water on the building"),
+    "t_f_max": ("F", 12, 4, "s", "simulated time of f_h_max"),
+    "fx_at_max": ("F", 16, 3, "N", "x (east) component of the force at t_f_max"),
+    "fy_at_max": ("F", 16, 3, "N", "y (north) component of the force at t_f_max"),
+    "f_z_min": ("F", 16, 3, "N", "most downward vertical force (on the roof; negative down)"),
+    "m_ot_max": ("F", 16, 3, "N m", "maximum overturning moment about the base, |M_x, M_y|"),
+    "p_max": ("F", 14, 3, "Pa", "maximum wall pressure on any of its faces"),
+    "width_b": ("F", 10, 3, "m", "width B across the direction of the maximum force"),
+    "hu2_max": ("F", 12, 4, "m3 s-2", "maximum momentum flux h u^2 around the building"),
+    "f_design": ("F", 16, 3, "N", "design-code drag estimate 0.5 rho Cd B (h u^2)max"),
+    "f_ratio": ("F", 12, 6, "1", "f_h_max / f_design (SPH over the design estimate)"),
+}
+
 H_SOURCES = ("measured", "estimated")
 
 # GRID layers: name -> (units, long_name). Every data variable is float32 unless noted.

@@ -27,10 +27,10 @@ from shapely.geometry import Polygon, shape as shapely_shape
 from ccd.atomic import atomic_paths
 from ccd.crs import resolve_crs
 from ccd.errors import CCDError
-from ccd.layers import BUILDING_FIELDS, DAMAGE_FIELDS
+from ccd.layers import BUILDING_FIELDS, DAMAGE_FIELDS, LOAD_FIELDS
 
 SIDECARS = (".shx", ".dbf", ".prj", ".cpg", ".provenance.json")
-_ALL_FIELDS = {**BUILDING_FIELDS, **DAMAGE_FIELDS}
+_ALL_FIELDS = {**BUILDING_FIELDS, **DAMAGE_FIELDS, **LOAD_FIELDS}
 
 
 @dataclass

@@ -16,7 +16,11 @@ def sph_options(cfg):
             f"--frame-interval {cfg['frame_interval']}", f"--xsph-eps {cfg['xsph_eps']}",
             f"--nu {cfg['nu']}", f"--alpha {cfg['alpha']}",
             f"--density-diffusion {cfg['density_diffusion']}", f"--delta {cfg['delta']}",
+            f"--boundary {cfg['boundary']}", f"--mdbc-extrapolation {cfg['mdbc_extrapolation']}",
+            f"--interpolation {cfg['interpolation']}",
             f"--checkpoint-minutes {cfg['checkpoint_minutes']}"]
+    if cfg["loads_interval"] is not None:
+        opts.append(f"--loads-interval {cfg['loads_interval']}")
     if cfg["dt"] is not None:
         opts.append(f"--dt {cfg['dt']}")
     return " ".join(opts)

@@ -165,6 +165,44 @@ rule table_building_damage:
         "../../scripts/build_report_tables.py"
 
 
+rule plot_building_loads:
+    """Maps of the maximum horizontal force and wall pressure on each building, and the SPH force
+    against the design-code drag estimate, both cases."""
+    input:
+        intact=os.path.join(CCD, "building_loads_intact.shp"),
+        damaged=os.path.join(CCD, "building_loads_damaged.shp"),
+        elevation=os.path.join(CCD, "elevation.nc"),
+    output:
+        report(os.path.join(FIGURES, "building_loads.png"), caption="../report/building_loads.rst",
+               category="3. Tsunami", subcategory="Loads on buildings"),
+    log:
+        os.path.join(LOGS, "plot_building_loads.log"),
+    benchmark:
+        os.path.join(BENCH, "plot_building_loads.tsv")
+    script:
+        "../../scripts/plot_building_loads.py"
+
+
+rule table_building_loads:
+    """The load on each building (scripts/building_loads.py) as a page of the report."""
+    input:
+        os.path.join(CCD, "building_loads_{case}.csv"),
+    output:
+        report(os.path.join(FIGURES, "building_loads_{case}.html"),
+               caption="../report/building_loads_table.rst",
+               category="3. Tsunami", subcategory="Loads on buildings",
+               labels={"case": "{case}", "figure": "load table"}),
+    log:
+        os.path.join(LOGS, "table_building_loads_{case}.log"),
+    wildcard_constraints:
+        case="intact|damaged",
+    params:
+        what="csv",
+        title=lambda wc: f"Tsunami load on each building ({wc.case} case): SPH and design estimate",
+    script:
+        "../../scripts/build_report_tables.py"
+
+
 rule figures:
     """Every figure and report table of the tsunami stage (both cases: setup, flow, products)."""
     input:
@@ -176,5 +214,7 @@ rule figures:
         rules.table_building_damage.output,
         expand(os.path.join(FIGURES, "flow_{case}.{ext}"), case=FIGURE_CASES, ext=("gif", "html")),
         expand(os.path.join(FIGURES, "building_flow_{case}.html"), case=FIGURE_CASES),
+        rules.plot_building_loads.output,
+        expand(os.path.join(FIGURES, "building_loads_{case}.html"), case=FIGURE_CASES),
         expand(os.path.join(FIGURES, "{fig}_{case}.png"), fig=("tsunami_domain", "particle_model"),
                case=FIGURE_CASES),

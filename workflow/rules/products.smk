@@ -64,12 +64,55 @@ rule compare_cases:
         damaged=os.path.join(CCD, "inundation_damaged.nc"),
     output:
         os.path.join(CCD, "inundation_difference.nc"),
+        expand(os.path.join(RESULTS, "products", "building_loads_{case}.nc"), case=PRODUCT_CASES),
+        expand(os.path.join(CCD, "building_loads_{case}.shp"), case=PRODUCT_CASES),
+        os.path.join(CCD, "building_loads_difference.csv"),
     log:
         os.path.join(LOGS, "compare_cases.log"),
     benchmark:
         os.path.join(BENCH, "compare_cases.tsv")
     script:
         "../../scripts/compare_cases.py"
+
+
+rule building_loads:
+    """The load of the water on every building (SPH wall pressures x face areas) as a CF timeSeries
+    and a CCD SHAPE layer, beside the design-code drag estimate 0.5 rho Cd B (h u^2)max."""
+    input:
+        loads=os.path.join(RESULTS, "tsunami", "{case}", "sph", "loads.csv"),
+        buildings=os.path.join(CCD, "buildings_{case}.shp"),
+        flows=os.path.join(CCD, "inundation_buildings_{case}.csv"),
+        elevation=os.path.join(CCD, "elevation.nc"),
+    output:
+        nc=os.path.join(RESULTS, "products", "building_loads_{case}.nc"),
+        shape=multiext(os.path.join(CCD, "building_loads_{case}"), *SHAPE_EXT),
+        table=os.path.join(CCD, "building_loads_{case}.csv"),
+    log:
+        os.path.join(LOGS, "building_loads_{case}.log"),
+    benchmark:
+        os.path.join(BENCH, "building_loads_{case}.tsv")
+    wildcard_constraints:
+        case="intact|damaged",
+    params:
+        rho=config["tsunami"]["rho0"],
+        drag_coefficient=config["products"]["drag_coefficient"],
+    script:
+        "../../scripts/building_loads.py"
+
+
+rule compare_building_loads:
+    """Per building: the maximum horizontal force and the largest wall pressure, damaged minus intact."""
+    input:
+        intact=os.path.join(CCD, "building_loads_intact.shp"),
+        damaged=os.path.join(CCD, "building_loads_damaged.shp"),
+    output:
+        os.path.join(CCD, "building_loads_difference.csv"),
+    log:
+        os.path.join(LOGS, "compare_building_loads.log"),
+    benchmark:
+        os.path.join(BENCH, "compare_building_loads.tsv")
+    script:
+        "../../scripts/compare_building_loads.py"
 
 
 rule products:

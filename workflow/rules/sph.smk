@@ -10,6 +10,7 @@ rule run_sph:
         diagnostics=os.path.join(TSUNAMI, "{case}", "sph", "diagnostics.csv"),
         pvd=os.path.join(TSUNAMI, "{case}", "sph", "fluid.pvd"),
         info=os.path.join(TSUNAMI, "{case}", "sph", "run_info.json"),
+        loads=os.path.join(TSUNAMI, "{case}", "sph", "loads.csv"),
     log:
         os.path.join(LOGS, "run_sph_{case}.log"),
     benchmark:

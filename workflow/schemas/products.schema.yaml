@@ -33,6 +33,11 @@ properties:
         exclusiveMinimum: 0
         default: 2.0
         description: "width of the ring around each building footprint (m) over which its maximum flow depth and speed are taken (grid vertices in the ring not covered by a building)"
+      drag_coefficient:
+        type: number
+        exclusiveMinimum: 0
+        default: 2.0
+        description: "drag coefficient Cd of the design-code estimate of the hydrodynamic force on a building, 0.5 rho Cd B (h u^2)max (ASCE 7-22 ch. 6, FEMA P-646: 2.0 for rectangular structures), beside the SPH load in building_loads_<case>"
       gauges:
         type: array
         default: []

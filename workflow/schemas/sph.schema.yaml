@@ -17,5 +17,9 @@ properties:
       alpha: {type: number, minimum: 0, default: 0.02, description: "Monaghan artificial viscosity (beyond the study; the solver's validated default); 0 = off, as in the study"}
       density_diffusion: {enum: [none, molteni, fourtakas], default: fourtakas, description: "delta-SPH density diffusion (beyond the study: Fourtakas et al. 2019, the solver's validated default); none = the study's scheme"}
       delta: {type: number, minimum: 0, default: 0.1, description: "density diffusion coefficient"}
+      boundary: {enum: [dbc, mdbc], default: dbc, description: "wall treatment: dbc (dynamic boundary particles, Crespo et al. 2007, the study's) or mdbc (modified DBC, English et al. 2022: boundary densities extrapolated from ghost points mirrored into the fluid; solvers/sph/boundaries.py)"}
+      mdbc_extrapolation: {enum: [gradient, hydrostatic], default: gradient, description: "mdbc: from the ghost point to the boundary particle with the interpolated density gradient (English et al. 2022) or with the hydrostatic gradient (pressure cloning, DualSPHysics mDBC2)"}
+      interpolation: {enum: [linear, shepard], default: linear, description: "interpolation of the fluid at probes, gauges and building faces: first-order corrected (linear) or Shepard (solvers/sph/interpolation.py)"}
+      loads_interval: {type: [number, "null"], exclusiveMinimum: 0, default: 0.05, description: "simulated seconds between samples of the loads on buildings (loads.csv); null: every 10 steps"}
       checkpoint_minutes: {type: number, exclusiveMinimum: 0, default: 10.0, description: "wall-clock minutes between checkpoints (for --restart)"}
       threads: {type: integer, minimum: 1, default: 2, description: "numba threads per MPI rank"}

@@ -148,7 +148,10 @@ def building_loads(loads_path, buildings_path, flux_path, elevation_path, out_nc
     fh = np.hypot(F[..., 0], F[..., 1])
     mot = np.hypot(Mb[..., 0], Mb[..., 1])
     wetted = np.isfinite(pmax).any(axis=1)
-    kmax = np.argmax(fh, axis=1) if nt else np.zeros(nb, int)
+    if not nt:   # the water touched no building: every building dry, zero loads
+        fh = np.zeros((nb, 1))
+        mot = np.zeros((nb, 1))
+    kmax = np.argmax(fh, axis=1)
     rows = {}
     for n, b in enumerate(ubid):
         k = int(kmax[n]) if nt else 0
@@ -158,11 +161,11 @@ def building_loads(loads_path, buildings_path, flux_path, elevation_path, out_nc
         hu2 = flux.get(int(b), math.nan)
         fd = 0.5 * rho * drag_coefficient * B * hu2 if wetted[n] else math.nan
         rows[int(b)] = {
-            "wetted": bool(wetted[n]), "f_h_max": float(fh[n].max()) if nt else 0.0,
+            "wetted": bool(wetted[n]), "f_h_max": float(fh[n].max()),
             "t_f_max": float(times[k]) if (nt and wetted[n]) else math.nan,
             "fx_at_max": float(fx), "fy_at_max": float(fy),
             "f_z_min": float(F[n, :, 2].min()) if nt else 0.0,
-            "m_ot_max": float(mot[n].max()) if nt else 0.0,
+            "m_ot_max": float(mot[n].max()),
             "p_max": float(np.nanmax(pmax[n])) if wetted[n] else 0.0,
             "width_b": B, "hu2_max": hu2, "f_design": fd,
             "f_ratio": float(fh[n].max() / fd) if (wetted[n] and fd and fd > 0) else math.nan}
@@ -180,7 +183,7 @@ def building_loads(loads_path, buildings_path, flux_path, elevation_path, out_nc
     n_wet = int(wetted.sum())
     log.info("%s: %d of %d buildings touched by the water; largest horizontal force %.4g N "
              "(bid %s); %d samples", case, n_wet, nb, float(fh.max()) if fh.size else 0.0,
-             int(ubid[np.argmax(fh.max(axis=1))]) if fh.size else "-", nt)
+             int(ubid[np.argmax(fh.max(axis=1))]) if (fh.size and n_wet) else "-", nt)
     return {"buildings": int(nb), "wetted": n_wet, "samples": int(nt)}
 
 

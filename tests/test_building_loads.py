@@ -115,3 +115,13 @@ def test_a_bad_loads_table_is_a_clear_error(tmp_path):
     assert not (tmp_path / "x.nc").exists() and not (tmp_path / "x.shp").exists()
     with pytest.raises(CCDError, match="does not exist.*fix"):
         building_loads(tmp_path / "none.csv", shp, flows, ep, tmp_path / "x.nc", tmp_path / "x.shp")
+
+
+def test_no_building_touched_gives_a_dry_layer(tmp_path):
+    ep, shp, flows = _inputs(tmp_path)
+    _loads_csv(tmp_path / "loads.csv", [])
+    s = building_loads(tmp_path / "loads.csv", shp, flows, ep, tmp_path / "l.nc",
+                       tmp_path / "building_loads.shp")
+    assert s["wetted"] == 0
+    layer = read_buildings(tmp_path / "building_loads.shp")
+    assert not layer.attrs["wetted"].any() and np.all(layer.attrs["f_h_max"] == 0.0)

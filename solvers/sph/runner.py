@@ -80,13 +80,13 @@ def run(sim, out_dir, opts: RunOptions, probes=None, restart: dict | None = None
                                  "[m], *_w wetted fraction [1]")
     loads = ltab = None
     if opts.loads and getattr(sim, "walls", None) is not None:
+        # the table exists whenever the file has the wall geometry (empty without bodies)
+        ltab = table(out / "loads.csv", LOAD_COLUMNS, restart_time=t_restart,
+                     header_note="loads of the water on each body (building_id); units: " +
+                                 ", ".join(f"{k} [{u}]" for k, u in LOAD_UNITS.items()))
         loads = Loads(sim, opts.interpolation)
         if loads.empty:
             loads = None
-        else:
-            ltab = table(out / "loads.csv", LOAD_COLUMNS, restart_time=t_restart,
-                         header_note="loads of the water on each body (building_id); units: " +
-                                     ", ".join(f"{k} [{u}]" for k, u in LOAD_UNITS.items()))
     info = {"version": __version__, "source": sim.source, "out": str(out), "history": history,
             "params": sim.params.to_dict(), "c0": sim.c0, "dim": sim.dim, "dx": sim.dx, "h": sim.h,
             "run_options": {k: getattr(opts, k) for k in opts.__dataclass_fields__},

@@ -11,6 +11,7 @@ Reported: particle-steps per second (all particles / fluid only), per thread, an
 increase per particle (bytes).
 
     python benchmarks/bench_sph.py [--steps 20] [--threads N] [--pysph [--pysph-tf 0.004]]
+        [--boundary dbc,mdbc --repeats 3]   (the wall treatments side by side, interleaved)
 
 ``--pysph`` runs the peer baseline ``../shared/bench/pysph_spheric2.sh`` (beside the checkout; another
 path with ``$PYSPH_BENCH``) in the same command with the same thread count and
@@ -27,6 +28,8 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+
+import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
@@ -68,7 +71,8 @@ def child(a) -> dict:
         reset = False
     base = _status("VmRSS")
     t0 = time.perf_counter()
-    sim = Simulation.from_particle_file(a.particles, SPHParams())
+    opts = json.loads(a.params) if a.params else {}
+    sim = Simulation.from_particle_file(a.particles, SPHParams(**opts))
     sim.use_threads(threads)
     n = sim.state.n
     n_fluid = int(np.count_nonzero(sim.state.kind == 0))
@@ -113,36 +117,60 @@ def main(argv=None) -> int:
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "out" / "sph"))
     ap.add_argument("--pysph", action="store_true", help="also run the PySPH peer benchmark")
     ap.add_argument("--pysph-tf", type=float, default=0.004, help="PySPH final time (s)")
+    ap.add_argument("--boundary", default=None,
+                    help="comma-separated wall treatments to compare (e.g. dbc,mdbc; default: the "
+                         "solver's default), each run --repeats times, interleaved")
+    ap.add_argument("--repeats", type=int, default=1, help="interleaved repeats of each variant")
     ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--particles", default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--params", default=None, help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
     if a.child:
         print(json.dumps(child(a)))
         return 0
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
-    part = out / f"spheric2_dx{a.dx:g}_hdx{a.hdx:g}.nc"
+    part = out / f"spheric2_dx{a.dx:g}_hdx{a.hdx:g}_walls.nc"
     if not part.exists():
         from solvers.sph import cases
         from solvers.sph.particle_file import write_particle_file
 
         arrays, attrs = cases.spheric_test2(dx=a.dx, hdx=a.hdx)
         write_particle_file(part, arrays, attrs)
-    cmd = [sys.executable, __file__, "--child", "--particles", str(part), "--steps", str(a.steps)]
-    if a.threads:
-        cmd += ["--threads", str(a.threads)]
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
-    r = subprocess.run(cmd, capture_output=True, text=True, env=env)
-    if r.returncode != 0:
-        print(r.stderr, file=sys.stderr)
-        return r.returncode
-    res = json.loads(r.stdout.strip().splitlines()[-1])
-    print(f"solvers.sph SPHERIC 2 dx={a.dx:g} h={a.hdx:g}dx: particles={res['particles']} "
-          f"(fluid {res['fluid']}) steps={res['steps']} wall_s={res['wall_s']:.2f} "
-          f"threads={res['threads']} particle_steps_per_s={res['particle_steps_per_s']:.4g} "
-          f"per_thread={res['per_thread']:.4g} fluid_particle_steps_per_s="
-          f"{res['fluid_particle_steps_per_s']:.4g} bytes_per_particle={res['bytes_per_particle']:.0f}")
-    result = {"solvers.sph": res}
+    variants = a.boundary.split(",") if a.boundary else [None]
+    runs: dict = {v: [] for v in variants}
+    for _ in range(a.repeats):
+        for v in variants:
+            cmd = [sys.executable, __file__, "--child", "--particles", str(part), "--steps",
+                   str(a.steps)]
+            if a.threads:
+                cmd += ["--threads", str(a.threads)]
+            if v:
+                cmd += ["--params", json.dumps({"boundary": v})]
+            env = dict(os.environ, PYTHONPATH=str(ROOT))
+            r = subprocess.run(cmd, capture_output=True, text=True, env=env)
+            if r.returncode != 0:
+                print(r.stderr, file=sys.stderr)
+                return r.returncode
+            res = json.loads(r.stdout.strip().splitlines()[-1])
+            runs[v].append(res)
+            print(f"solvers.sph SPHERIC 2 dx={a.dx:g} h={a.hdx:g}dx boundary={v or 'default'}: "
+                  f"particles={res['particles']} (fluid {res['fluid']}) steps={res['steps']} "
+                  f"wall_s={res['wall_s']:.2f} threads={res['threads']} particle_steps_per_s="
+                  f"{res['particle_steps_per_s']:.4g} per_thread={res['per_thread']:.4g} "
+                  f"fluid_particle_steps_per_s={res['fluid_particle_steps_per_s']:.4g} "
+                  f"bytes_per_particle={res['bytes_per_particle']:.0f}", flush=True)
+    for v, rs in runs.items():
+        ps = sorted(r["particle_steps_per_s"] for r in rs)
+        print(f"boundary={v or 'default'}: best {ps[-1]:.4g}, median {float(np.median(ps)):.4g} "
+              f"particle-steps/s over {len(ps)} interleaved runs")
+    if len(variants) == 2 and all(variants):
+        b0 = [r["wall_s"] for r in runs[variants[0]]]
+        b1 = [r["wall_s"] for r in runs[variants[1]]]
+        print(f"time per step {variants[1]} / {variants[0]}: best {min(b1) / min(b0):.3f}, median "
+              f"{float(np.median(b1)) / float(np.median(b0)):.3f}")
+    res = max(runs[variants[0]], key=lambda r: r["particle_steps_per_s"])
+    result = {"solvers.sph": res, "runs": {str(k): v for k, v in runs.items()}}
     if a.pysph:
         py = run_pysph(res["threads"], a.pysph_tf)
         print(py["line"])

@@ -6,6 +6,8 @@
 
 VALIDATION = os.path.join(config["results_dir"], "validation")
 VAL = config["validation"]
+# every wall treatment with both schemes (scripts/_validation.py)
+VALIDATION_VARIANTS = ("default-dbc", "default-mdbc", "study-dbc", "study-mdbc")
 
 
 rule validate_hydrostatic:
@@ -47,25 +49,75 @@ rule validate_dambreak:
         "--resolution {params.cfg[resolution]} --threads {threads} > {log} 2>&1"
 
 
-rule validate_spheric2:
-    """SPHERIC Test 2 (Kleefsman et al. 2005): H1..H4 and P1..P4 vs experiment, RMS over 0-2 s."""
+rule validate_spheric2_dx:
+    """SPHERIC Test 2 (Kleefsman et al. 2005) at one spacing: H1..H4 and P1..P4 (wall sensors on the
+    box) vs experiment over 0-2 s, the force on the box, every wall treatment with both schemes."""
     output:
-        metrics=os.path.join(VALIDATION, "spheric2", "metrics_default.json"),
-        figure=os.path.join(VALIDATION, "spheric2", "spheric2_default.png"),
-        study=os.path.join(VALIDATION, "spheric2", "metrics_study.json"),
+        metrics=expand(os.path.join(VALIDATION, "spheric2", "dx{{dx}}", "metrics_{variant}.json"),
+                       variant=VALIDATION_VARIANTS),
+        figure=os.path.join(VALIDATION, "spheric2", "dx{dx}", "spheric2_default-mdbc.png"),
     log:
-        os.path.join("logs", "validation", "validate_spheric2.log"),
+        os.path.join("logs", "validation", "validate_spheric2_dx{dx}.log"),
     benchmark:
-        os.path.join("benchmarks", "out", "validation", "validate_spheric2.tsv")
+        os.path.join("benchmarks", "out", "validation", "validate_spheric2_dx{dx}.tsv")
     params:
-        out=lambda wc, output: os.path.dirname(output.metrics),
+        out=lambda wc, output: os.path.dirname(output.figure),
         cfg=VAL["spheric2"],
+        variants=" ".join(f"--variant {v}" for v in VALIDATION_VARIANTS),
     threads: VAL["threads"]
     shell:
         "NUMBA_NUM_THREADS={threads} nice -n 10 python -m scripts.validate_spheric2 "
-        "--out {params.out} --dx {params.cfg[dx]} --hdx {params.cfg[hdx]} "
-        "--end-time {params.cfg[end_time]} --variant default --variant study "
-        "--threads {threads} > {log} 2>&1"
+        "--out {params.out} --dx {wildcards.dx} --hdx {params.cfg[hdx]} "
+        "--end-time {params.cfg[end_time]} {params.variants} --threads {threads} > {log} 2>&1"
+
+
+rule validate_spheric2:
+    """SPHERIC Test 2 at every spacing of the config (validation.spheric2.dx)."""
+    input:
+        expand(os.path.join(VALIDATION, "spheric2", "dx{dx}", "metrics_{variant}.json"),
+               dx=VAL["spheric2"]["dx"], variant=VALIDATION_VARIANTS),
+
+
+rule validate_dambreak_wall:
+    """2D dam breaks against a wall (Lobovsky et al. 2014; Buchner 2002): wall pressures vs
+    experiment, force on the wall, every wall treatment with both schemes, to t sqrt(g/H) = 8."""
+    output:
+        metrics=os.path.join(VALIDATION, "dambreak_wall", "{wallcase}", "metrics.json"),
+        figure=os.path.join(VALIDATION, "dambreak_wall", "{wallcase}", "dambreak_wall.png"),
+    log:
+        os.path.join("logs", "validation", "validate_dambreak_wall_{wallcase}.log"),
+    benchmark:
+        os.path.join("benchmarks", "out", "validation", "validate_dambreak_wall_{wallcase}.tsv")
+    wildcard_constraints:
+        wallcase="lobovsky|buchner",
+    params:
+        out=lambda wc, output: os.path.dirname(output.metrics),
+        cfg=VAL["dambreak_wall"],
+        variants=" ".join(f"--variant {v}" for v in VALIDATION_VARIANTS),
+    threads: VAL["threads"]
+    shell:
+        "NUMBA_NUM_THREADS={threads} nice -n 10 python -m scripts.validate_dambreak_wall "
+        "--case {wildcards.wallcase} --out {params.out} --resolution {params.cfg[resolution]} "
+        "{params.variants} --threads {threads} > {log} 2>&1"
+
+
+rule validate_force_convergence:
+    """The force on the SPHERIC box at the spacings of validation.force_convergence.dx: the change
+    between successive resolutions must shrink."""
+    output:
+        metrics=os.path.join(VALIDATION, "force_convergence", "metrics.json"),
+        figure=os.path.join(VALIDATION, "force_convergence", "force_convergence.png"),
+    log:
+        os.path.join("logs", "validation", "validate_force_convergence.log"),
+    benchmark:
+        os.path.join("benchmarks", "out", "validation", "validate_force_convergence.tsv")
+    params:
+        out=lambda wc, output: os.path.dirname(output.metrics),
+        dx=" ".join(f"--dx {d}" for d in VAL["force_convergence"]["dx"]),
+    threads: VAL["threads"]
+    shell:
+        "NUMBA_NUM_THREADS={threads} nice -n 10 python -m scripts.validate_force_convergence "
+        "--out {params.out} {params.dx} --threads {threads} > {log} 2>&1"
 
 
 rule validation:
@@ -73,4 +125,7 @@ rule validation:
     input:
         rules.validate_hydrostatic.output,
         rules.validate_dambreak.output,
-        rules.validate_spheric2.output,
+        rules.validate_spheric2.input,
+        expand(os.path.join(VALIDATION, "dambreak_wall", "{wallcase}", "metrics.json"),
+               wallcase=("lobovsky", "buchner")),
+        rules.validate_force_convergence.output,

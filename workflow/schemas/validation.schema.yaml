@@ -37,6 +37,20 @@ properties:
         default: {}
         description: "SPHERIC Test 2, 3D dam break on a box (Kleefsman et al. 2005)"
         properties:
-          dx: {type: number, exclusiveMinimum: 0, default: 0.05, description: "particle spacing (m); 0.05: about 22,000 particles, ~10 min on 2 cores"}
+          dx: {type: array, items: {type: number, exclusiveMinimum: 0}, default: [0.05, 0.025], description: "particle spacings (m), one validation run set each; 0.05: about 22,000 particles, ~10 min per variant on 2 cores; 0.025: about 100,000, ~40 min per variant"}
           hdx: {type: number, exclusiveMinimum: 0, default: 1.3, description: "h / dx"}
           end_time: {type: number, exclusiveMinimum: 0, default: 2.0, description: "simulated time (s); RMS errors over the first 2 s"}
+      dambreak_wall:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: "2D dam breaks against a wall with measured wall pressures (Lobovsky et al. 2014, Buchner 2002; scripts/validate_dambreak_wall.py)"
+        properties:
+          resolution: {type: integer, minimum: 10, default: 40, description: "H / dx (40: about 4,600 particles, ~5 min per variant on 1 core)"}
+      force_convergence:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: "convergence of the force on the SPHERIC Test 2 box (scripts/validate_force_convergence.py)"
+        properties:
+          dx: {type: array, items: {type: number, exclusiveMinimum: 0}, minItems: 3, default: [0.05, 0.035, 0.025], description: "particle spacings (m), coarse to fine"}

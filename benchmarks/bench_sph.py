@@ -50,12 +50,11 @@ def child(a) -> dict:
     from solvers.sph import cases
     from solvers.sph.params import SPHParams
     from solvers.sph.solver import Simulation
-    from solvers.sph.state import ParticleState
 
     threads = a.threads or numba.config.NUMBA_NUM_THREADS
     # warm-up: load (or compile) every kernel on a tiny 3D case
     arrays, attrs = cases.spheric_test2(dx=0.1)
-    warm = Simulation(ParticleState.from_arrays(arrays), attrs, SPHParams())
+    warm = Simulation.from_arrays(arrays, attrs, SPHParams())
     warm.use_threads(threads)
     for _ in range(2):
         warm.step()

@@ -18,7 +18,6 @@ from solvers.sph.params import SPHParams
 from solvers.sph.particle_file import write_particle_file
 from solvers.sph.runner import RunOptions, run
 from solvers.sph.solver import Simulation, SPHError
-from solvers.sph.state import ParticleState
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -88,7 +87,7 @@ def test_cli_outputs_and_bit_identical_restart(small_dam, tmp_path):
 def test_blowup_stops_naming_step_particle_position_and_writes_last_frame(small_dam, tmp_path):
     _, arrays, attrs = small_dam
     # a run that exceeds its speed limit (here set to 0.3 m/s) after some steps
-    sim = Simulation(ParticleState.from_arrays(arrays), attrs, SPHParams(max_speed=0.3))
+    sim = Simulation.from_arrays(arrays, attrs, SPHParams(max_speed=0.3))
     with pytest.raises(SPHError) as e:
         run(sim, tmp_path / "blow", RunOptions(end_time=0.2, vtk=False))
     msg = str(e.value)
@@ -109,7 +108,7 @@ def test_blowup_stops_naming_step_particle_position_and_writes_last_frame(small_
     bad = {k: v.copy() for k, v in arrays.items()}
     i = int(np.flatnonzero(bad["kind"] == 0)[5])
     bad["vx"][i] = 1.0e3
-    sim = Simulation(ParticleState.from_arrays(bad), attrs, SPHParams())
+    sim = Simulation.from_arrays(bad, attrs, SPHParams())
     with pytest.raises(SPHError, match=rf"step 0, t=0 s: fluid particle {i} at .* has speed"):
         run(sim, tmp_path / "blow0", RunOptions(end_time=0.01, vtk=False))
 
@@ -137,7 +136,7 @@ def test_particles_leaving_the_domain_are_removed_and_counted(small_dam, tmp_pat
     arrays["z"][i] = 0.12  # a drop above the column, flying up out of the domain box
     arrays["vz"][i] = 2.0
     attrs["domain_max"] = [attrs["domain_max"][0], attrs["domain_max"][1], 0.125]
-    sim = Simulation(ParticleState.from_arrays(arrays), attrs, SPHParams())
+    sim = Simulation.from_arrays(arrays, attrs, SPHParams())
     info = run(sim, tmp_path / "rm", RunOptions(end_time=0.03, vtk=False))
     d = read_csv_table(tmp_path / "rm" / "diagnostics.csv")
     assert info["removed"] == 1 and d["removed"][-1] == 1
@@ -150,7 +149,7 @@ def test_input_validation(small_dam, tmp_path):
     bad = {k: v.copy() for k, v in arrays.items()}
     bad["y"][0] = 0.01
     with pytest.raises(ValueError, match="x-z plane"):
-        Simulation(ParticleState.from_arrays(bad), attrs, SPHParams())
+        Simulation.from_arrays(bad, attrs, SPHParams())
     with pytest.raises(ValueError, match="density_diffusion"):
         SPHParams(density_diffusion="foo")
     assert main(["run", str(tmp_path / "missing.nc"), "--out", str(tmp_path / "m"),

@@ -142,7 +142,7 @@ def test_rates_match_brute_force(dim, dd):
     h = 1.3 * dx
     attrs = {"dx": dx, "h": h, "rho0": 1000.0, "c0": 20.0, "dim": dim,
              "gravity": [0.0, 0.0, -9.81], "domain_min": [-1, -1, -1], "domain_max": [1, 1, 1]}
-    p = SPHParams(alpha=0.1, nu=1e-3, density_diffusion=dd)
+    p = SPHParams(alpha=0.1, nu=1e-3, density_diffusion=dd, xsph_eps=0.5, boundary="dbc")
     sim = Simulation(ParticleState.from_arrays(arrays), attrs, p)
     sim.use_threads(1)
     sim._sort()
@@ -180,7 +180,7 @@ def test_height_probe_reads_thin_films(tmp_path):
     csv.write_text("name,quantity,x,y,z\nd,height,0.1,0,0\ns,surface,0.1,0,0\n")
     for layers in (1, 3):
         arrays, attrs = cases.hydrostatic_tank_2d(width=0.2, depth=layers * 0.005, dx=0.005)
-        sim = Simulation(ParticleState.from_arrays(arrays), attrs, SPHParams())
+        sim = Simulation.from_arrays(arrays, attrs, SPHParams())
         vals = Probes.from_csv(csv).sample(sim)
         assert vals["d"] == pytest.approx(layers * 0.005, rel=0.03)
     assert vals["s"] == pytest.approx(0.015, abs=0.005)

@@ -5,20 +5,17 @@ import numpy as np
 import pytest
 
 from solvers.sph import cases
-from solvers.sph.boundaries import WallTable
 from solvers.sph.loads import Loads
 from solvers.sph.params import SPHParams
 from solvers.sph.probes import Probes
 from solvers.sph.solver import Simulation
-from solvers.sph.state import ParticleState
 
 G = 9.81
 RHO = 1000.0
 
 
 def _sim(arrays, attrs, **params):
-    sim = Simulation(ParticleState.from_arrays(arrays), attrs, SPHParams(**params),
-                     walls=WallTable.from_arrays(arrays, arrays["kind"]))
+    sim = Simulation.from_arrays(arrays, attrs, SPHParams(**params))
     sim.use_threads(1)
     return sim
 

@@ -13,14 +13,13 @@ from solvers.sph import cases
 from solvers.sph.params import SPHParams
 from solvers.sph.probes import Probes
 from solvers.sph.solver import Simulation
-from solvers.sph.state import ParticleState
 
 DATA = Path(__file__).resolve().parent / "data" / "sph_validation"
 G = 9.81
 
 
 def _run(arrays, attrs, t_end, params=None, every=None, callback=None):
-    sim = Simulation(ParticleState.from_arrays(arrays), attrs, params or SPHParams())
+    sim = Simulation.from_arrays(arrays, attrs, params or SPHParams())
     sim.use_threads()
     while sim.t < t_end:
         sim.step()

@@ -5,7 +5,8 @@
 
 The time step is adaptive unless ``--dt`` is given; a fixed dt is checked against the CFL, force and
 viscous conditions at every step and the run stops with an error when it violates one. Physical and
-numerical options default to the study's method (see :mod:`solvers.sph.params`). ``--restart CKPT``
+numerical options default to the validated scheme; the study's method is one set of options away
+(see :mod:`solvers.sph.params`). ``--restart CKPT``
 (a checkpoint file, or a run folder: its latest checkpoint) continues bit-identically with the
 options stored in the checkpoint; giving a different physical option with it is an error.
 Threads: ``NUMBA_NUM_THREADS`` (or ``--threads``).
@@ -25,7 +26,7 @@ def _onoff(v: str) -> bool:
 
 
 PHYSICS = {  # CLI name -> (SPHParams field, type, help)
-    "--xsph-eps": ("xsph_eps", float, "XSPH coefficient epsilon (default 0.5)"),
+    "--xsph-eps": ("xsph_eps", float, "XSPH coefficient epsilon (default 0: off; the study 0.5)"),
     "--nu": ("nu", float, "kinematic viscosity, m^2/s (default 1e-6, Lo & Shao term)"),
     "--gamma": ("gamma", float, "Tait exponent (default 7)"),
     "--alpha": ("alpha", float, "Monaghan artificial viscosity (default 0.02; 0 = the study)"),
@@ -34,8 +35,8 @@ PHYSICS = {  # CLI name -> (SPHParams field, type, help)
     "--delta": ("delta", float, "density diffusion coefficient (default 0.1)"),
     "--boundary-rho-floor": ("boundary_rho_floor", _onoff,
                              "on (default): boundary densities >= rho0 | off"),
-    "--boundary": ("boundary", str, "wall treatment: dbc (dynamic boundary particles, the study) | "
-                                    "mdbc (modified DBC, English et al. 2022)"),
+    "--boundary": ("boundary", str, "wall treatment: mdbc (default; modified DBC, English et al. "
+                                    "2022) | dbc (dynamic boundary particles, the study)"),
     "--mdbc-extrapolation": ("mdbc_extrapolation", str,
                              "mdbc ghost -> boundary particle: gradient | hydrostatic"),
     "--cfl": ("cfl", float, "CFL number of the adaptive step and the fixed-step check (default 0.25)"),

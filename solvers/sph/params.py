@@ -2,26 +2,35 @@
 
 The method is the study's (Fujita et al., Section 2.1.1): cubic spline, Lo & Shao viscosity with
 nu = 1e-6 m^2/s, Tait EOS with gamma = 7, predictor-corrector with XSPH (eps = 0.5), dynamic boundary
-particles. Two stabilisation terms beyond the study are named options, ON by default because the
-study's scheme alone does not pass the validation (``scripts/validate_*.py --variant study`` shows it):
+particles. The defaults differ where the validation against experiments says so (the study's scheme
+exactly: ``--boundary dbc --xsph-eps 0.5 --density-diffusion none --alpha 0``, the validation
+variant ``study-dbc``; figures in solvers/sph/README.md):
 
+``boundary``           "mdbc" (default: modified dynamic boundary, English et al. 2022,
+                       :mod:`solvers.sph.boundaries`) or "dbc" (the study's dynamic boundary
+                       particles). DBC's wall pressure is that of fluid compressed against the wall:
+                       in a dam break onto a wall (Lobovsky et al. 2014, Buchner 2002; H/dx = 40)
+                       it holds the plateau after the impact 50-80 % low; mDBC extrapolates the
+                       fluid's own density to the wall and reads the plateau within 5-24 %.
+``xsph_eps``           XSPH (Monaghan 1989) coefficient, default 0 (off; the study: 0.5). XSPH moves
+                       the particles with a smoothed velocity that the continuity equation does not
+                       see, so the particle volumes drift from the space they fill: in the same dam
+                       breaks with mDBC the plateau pressure is 50 % low with eps = 0.5 and 20 %
+                       with eps = 0 (at 160 mm, Buchner), and the SPHERIC water heights improve.
 ``density_diffusion``  "fourtakas" (default: Fourtakas et al. 2019, delta-SPH with the hydrostatic
                        correction), "molteni" (Molteni & Colagrossi 2009) or "none" (the study);
                        coefficient ``delta`` (default 0.1, the usual value). Without it the pressure
-                       is noise: SPHERIC Test 2 P1..P4 RMS errors of 8-14 kPa instead of 2-3 kPa, and a
-                       still tank's pressure is off by up to 60 %.
+                       is noise (SPHERIC Test 2 P1..P4 errors of 8-14 kPa) and a still tank's
+                       pressure is off by up to 60 %; 0.2 does not reduce the impact spikes.
 ``alpha``              Monaghan (1992) artificial viscosity (default 0.02; 0 = the study's laminar term
-                       only). Without velocity dissipation a still tank never settles: the square
-                       lattice rearranges (the classical lattice instability) and the released energy
-                       stays as particle noise of ~4 % of sqrt(gH); with 0.02 it decays within
-                       seconds. Its effective viscosity, alpha c0 h / 10 in 3D, scales with h; 0.05
-                       settles faster but slows the SPHERIC surge and smears its impact pressure.
-Set both to "none" / 0 to run the study's scheme exactly.
+                       only). Without velocity dissipation a still tank never settles (the square
+                       lattice rearranges and the energy stays as noise of ~4 % of sqrt(gH)); 0.1
+                       halves the SPHERIC impact spike but slows the surge (H1 RMS 24 % instead of
+                       7 % of its peak).
 
 ``boundary_rho_floor`` (default True) is part of the boundary method rather than of the study's
-equations: dynamic boundary particles (Crespo et al. 2007) obey continuity and the EOS, and, as in
-DualSPHysics, their density is not allowed below rho0, because a wall the water leaves would
-otherwise suck fluid particles into its layers with negative pressure.
+equations: boundary densities are not allowed below rho0, as in DualSPHysics' dynamic boundaries,
+because a wall the water leaves would otherwise suck fluid particles in with negative pressure.
 """
 
 from __future__ import annotations
@@ -41,13 +50,13 @@ class SPHParams:
 
     gamma: float = 7.0                # Tait exponent (2.6)
     nu: float = 1.0e-6                # kinematic viscosity (m^2 s-1), Lo & Shao term of (2.3)
-    xsph_eps: float = 0.5             # XSPH coefficient epsilon (Monaghan 1989)
+    xsph_eps: float = 0.0             # XSPH coefficient epsilon (Monaghan 1989); the study: 0.5
     c0: float | None = None           # reference speed of sound (m s-1); None: file attribute
     alpha: float = 0.02               # artificial viscosity (Monaghan 1992); 0 = off (the study)
     density_diffusion: str = "fourtakas"  # "none" (the study) | "molteni" | "fourtakas"
     delta: float = 0.1                # density diffusion coefficient
     boundary_rho_floor: bool = True   # boundary densities kept >= rho0 (no suction)
-    boundary: str = "dbc"             # wall treatment: "dbc" (the study) | "mdbc" (boundaries.py)
+    boundary: str = "mdbc"            # wall treatment: "mdbc" (boundaries.py) | "dbc" (the study)
     mdbc_extrapolation: str = "gradient"  # mDBC ghost -> particle: "gradient" | "hydrostatic"
     dt: float | None = None           # fixed time step (s); None: adaptive
     cfl: float = 0.25                 # C in dt <= C h / (c_max + v_max)

@@ -78,7 +78,8 @@ class Simulation:
         self.dd_mode = DENSITY_DIFFUSION[p.density_diffusion]
         self.rho_floor_b = self.rho0 if p.boundary_rho_floor else 0.0
         self.boundary_mode = BOUNDARY_METHODS[p.boundary]
-        if self.boundary_mode != BOUNDARY_METHODS["dbc"] and walls is None:
+        if (self.boundary_mode != BOUNDARY_METHODS["dbc"] and walls is None
+                and np.any(state.kind != K.FLUID)):
             raise ValueError(f"{source}: --boundary {p.boundary} needs the wall geometry of every "
                              "boundary particle (variables wall_x/y/z, area_x/y/z, building_id of "
                              f"the particle-file contract), which this file does not have -- fix: "
@@ -134,6 +135,16 @@ class Simulation:
         return threads
 
     # ------------------------------------------------------------------ construction helpers
+    @classmethod
+    def from_arrays(cls, arrays: dict, attrs: dict, params: SPHParams | None = None, domain=None,
+                    source: str = "particles") -> "Simulation":
+        """A simulation of particle arrays as :func:`~solvers.sph.particle_file.read_particle_file`
+        returns them (or a case builder of :mod:`solvers.sph.cases`), with their wall geometry when
+        they carry it; the arrays are copied."""
+        walls = WallTable.from_arrays(arrays, arrays["kind"])
+        return cls(ParticleState.from_arrays(arrays), attrs, params, domain=domain, source=source,
+                   walls=walls)
+
     @classmethod
     def from_particle_file(cls, path, params: SPHParams | None = None, domain=None,
                            c0_auto: bool = False) -> "Simulation":
@@ -230,7 +241,7 @@ class Simulation:
     def _set_boundary(self) -> None:
         """The wall treatment's boundary densities at t^n (mdbc; dbc integrates continuity), then
         the halo copies refreshed so that every rank sees them."""
-        if self.boundary_mode != BOUNDARY_METHODS["mdbc"]:
+        if self.boundary_mode != BOUNDARY_METHODS["mdbc"] or self.walls is None:
             return
         s, w = self.state, self.walls
         ncx, ncy, ncz = self.grid

@@ -12,12 +12,12 @@ properties:
       dt: {type: [number, "null"], exclusiveMinimum: 0, default: null, description: "fixed time step (s), checked against the CFL, viscous and force conditions; null: adaptive (the study: 0.001 s fixed)"}
       cfl: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.25, description: "CFL number of the adaptive step / the fixed-step check"}
       frame_interval: {type: number, exclusiveMinimum: 0, default: 1.0, description: "simulated seconds between output frames"}
-      xsph_eps: {type: number, minimum: 0, maximum: 1, default: 0.5, description: "XSPH coefficient epsilon (Monaghan 1989)"}
+      xsph_eps: {type: number, minimum: 0, maximum: 1, default: 0.0, description: "XSPH coefficient epsilon (Monaghan 1989); 0 (off) is the solver's validated default, the study used 0.5 (solvers/sph/params.py says why)"}
       nu: {type: number, minimum: 0, default: 1.0e-6, description: "kinematic viscosity (m^2/s) of the Lo & Shao (2002) term; Table 3.1"}
       alpha: {type: number, minimum: 0, default: 0.02, description: "Monaghan artificial viscosity (beyond the study; the solver's validated default); 0 = off, as in the study"}
       density_diffusion: {enum: [none, molteni, fourtakas], default: fourtakas, description: "delta-SPH density diffusion (beyond the study: Fourtakas et al. 2019, the solver's validated default); none = the study's scheme"}
       delta: {type: number, minimum: 0, default: 0.1, description: "density diffusion coefficient"}
-      boundary: {enum: [dbc, mdbc], default: dbc, description: "wall treatment: dbc (dynamic boundary particles, Crespo et al. 2007, the study's) or mdbc (modified DBC, English et al. 2022: boundary densities extrapolated from ghost points mirrored into the fluid; solvers/sph/boundaries.py)"}
+      boundary: {enum: [dbc, mdbc], default: mdbc, description: "wall treatment: dbc (dynamic boundary particles, Crespo et al. 2007, the study's) or mdbc (modified DBC, English et al. 2022: boundary densities extrapolated from ghost points mirrored into the fluid; solvers/sph/boundaries.py)"}
       mdbc_extrapolation: {enum: [gradient, hydrostatic], default: gradient, description: "mdbc: from the ghost point to the boundary particle with the interpolated density gradient (English et al. 2022) or with the hydrostatic gradient (pressure cloning, DualSPHysics mDBC2)"}
       interpolation: {enum: [linear, shepard], default: linear, description: "interpolation of the fluid at probes, gauges and building faces: first-order corrected (linear) or Shepard (solvers/sph/interpolation.py)"}
       loads_interval: {type: [number, "null"], exclusiveMinimum: 0, default: 0.05, description: "simulated seconds between samples of the loads on buildings (loads.csv); null: every 10 steps"}

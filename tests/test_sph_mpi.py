@@ -7,6 +7,10 @@ MPICH allows) on the 3D dam break with an obstacle of ``tests/sph_mpi_driver.py`
 the front has then left the column, particles have crossed the cuts and the tree has been rebuilt
 (3 ranks: once), which is what the comparison must cover.
 
+The runs use the solver's defaults (mDBC walls, whose ghost points need halos widened by their
+reach and a refresh of the boundary densities), and compare the loads on the tank's walls and the
+obstacle as well.
+
 Equality: positions to 1e-9 m. The ranks hold their particles in another order than the serial run,
 so a particle's neighbour sums may add the same terms in another order (round-off, 1e-16 m per step);
 the measured difference after 100 steps is 0 to 1e-16 m, far below the bound (1e-9 m leaves room for
@@ -125,7 +129,8 @@ def test_mpi_run_equals_serial(case, nranks):
 
     # probes (sums over ranks) and diagnostics agree to round-off of the sums
     for name, cols in (("probes.csv", ("P1", "H1")), ("diagnostics.csv", ("kinetic_energy",
-                                                                         "fluid_mass", "n_fluid"))):
+                                                                         "fluid_mass", "n_fluid")),
+                       ("loads.csv", ("body", "Fx", "Fz", "My", "p_max", "wetted_area"))):
         a, b = read_csv_table(d / "serial" / name), read_csv_table(out / name)
         assert np.array_equal(a["time"], b["time"])
         for c in cols:

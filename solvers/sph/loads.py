@@ -53,6 +53,7 @@ class Loads:
 
     def sample(self, sim) -> list[dict]:
         """One row per wetted body at the current time (collective under MPI)."""
+        sim.fresh_halos()    # MPI: the faces' fluid at the end of the step, not the half step
         s, w = sim.state, sim.walls
         nb = self.bodies.size
         sums = np.zeros((nb, 8))     # F (3), M (3), wetted area, any face

@@ -193,6 +193,17 @@ class Simulation:
                            "domain box (particles outside it are removed)")
         return origin, (ncx, ncy, ncz)
 
+    def fresh_halos(self) -> None:
+        """Halo copies of the current (end-of-step) state, for samplers that read halo particles
+        (the loads); the copies held after a step are those of the half step. Collective under
+        MPI; nothing to do in a serial run."""
+        if getattr(self.domain, "size", 1) == 1:
+            return
+        s = self.state
+        s.keep(s.halo == 0)
+        self.domain.exchange_halos(s, refresh=False)
+        self._cells_valid = False
+
     def sample_cells(self):
         """Cells in which the probes and loads find particles: ``(order, cell_start, (ncx, ncy,
         ncz), origin, cell_size)``. The step's own cells serve while no particle has left since the

@@ -28,7 +28,6 @@ the ``timeseries_id``, centroid ``x``/``y`` with the grid mapping), and the CCD 
 Buildings the water never touched are in the layer with ``wetted = False`` and zero loads.
 """
 
-from __future__ import annotations
 
 import csv
 import logging

@@ -8,7 +8,6 @@ a lower, wider block, so its load changes with its shape; its neighbours' with t
 Buildings that are in only one layer get empty cells for the other.
 """
 
-from __future__ import annotations
 
 import csv
 import logging

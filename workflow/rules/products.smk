@@ -64,9 +64,6 @@ rule compare_cases:
         damaged=os.path.join(CCD, "inundation_damaged.nc"),
     output:
         os.path.join(CCD, "inundation_difference.nc"),
-        expand(os.path.join(RESULTS, "products", "building_loads_{case}.nc"), case=PRODUCT_CASES),
-        expand(os.path.join(CCD, "building_loads_{case}.shp"), case=PRODUCT_CASES),
-        os.path.join(CCD, "building_loads_difference.csv"),
     log:
         os.path.join(LOGS, "compare_cases.log"),
     benchmark:
@@ -122,3 +119,6 @@ rule products:
         expand(os.path.join(CCD, "inundation_buildings_{case}.csv"), case=PRODUCT_CASES),
         expand(os.path.join(CCD, "gauges_{case}.{ext}"), case=PRODUCT_CASES, ext=("csv", "nc")),
         os.path.join(CCD, "inundation_difference.nc"),
+        expand(os.path.join(RESULTS, "products", "building_loads_{case}.nc"), case=PRODUCT_CASES),
+        expand(os.path.join(CCD, "building_loads_{case}.shp"), case=PRODUCT_CASES),
+        os.path.join(CCD, "building_loads_difference.csv"),

@@ -80,8 +80,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="no loads.csv even when the particle file has the wall geometry")
     r.add_argument("--no-vtk", action="store_true", help="netCDF frames only")
     r.add_argument("--max-steps", type=int, default=None, help="stop after N steps of this run")
-    r.add_argument("--threads", type=int, default=None, help="at most N numba threads (default NUMBA_NUM_THREADS; runs of fewer than 20000 "
-                        "particles use one)")
+    r.add_argument("--threads", type=int, default=None,
+                   help="numba threads, at most NUMBA_NUM_THREADS (default: all of them, or one "
+                        "for runs of fewer than 20000 particles)")
     r.add_argument("--progress-seconds", type=float, default=5.0,
                    help="wall seconds between progress lines")
     r.add_argument("--quiet", action="store_true", help="log to the file only")

@@ -121,16 +121,17 @@ class Simulation:
             attach(self)
 
     def use_threads(self, threads: int | None = None) -> int:
-        """Set the numba threads for this process: at most ``threads`` (default
-        ``NUMBA_NUM_THREADS``), and one below :data:`PARALLEL_MIN` particles (launching a parallel
+        """Set the numba threads for this process: ``threads`` (at most ``NUMBA_NUM_THREADS``); when
+        not given, all of them, or one below :data:`PARALLEL_MIN` particles (launching a parallel
         region costs more than a small case's whole loop, ten times more on a busy machine).
         Results do not depend on the thread count (every particle's sums run in a fixed order)."""
         import numba
 
         cap = numba.config.NUMBA_NUM_THREADS
-        threads = cap if threads is None else max(1, min(int(threads), cap))
-        if self.state.n < PARALLEL_MIN:
-            threads = 1
+        if threads is None:
+            threads = 1 if self.state.n < PARALLEL_MIN else cap
+        else:  # asked for: a small (2D laboratory) case uses the threads it is given
+            threads = max(1, min(int(threads), cap))
         numba.set_num_threads(threads)
         return threads
 

@@ -32,9 +32,17 @@ def test_linear_sdof_el_centro_matches_chopra():
     r = simulate(sdof(k, m), gm.acc, None, gm.dt, opt)
     peak = float(np.max(np.abs(r.disp[0, 0])))
     assert peak == pytest.approx(0.0678, rel=0.01)
-    # the kernel's own peak tracking agrees with the stored history (every step stored here)
-    assert r.roof_max[0] * 3.0 == pytest.approx(peak, rel=1e-6)
     assert r.counts[0, 0] == 0
+    # the kernel takes its peaks at every solver step: never below the record-step history, and
+    # converged in the sub-steps (Newmark with dt -> 0 gives 6.825 cm; the record-step samples
+    # of this run peak at 6.793 cm, 0.5 % low)
+    kernel_peak = r.roof_max[0] * 3.0
+    assert kernel_peak >= peak
+    fine = simulate(sdof(k, m), gm.acc, None, gm.dt,
+                    SolverOptions(damping_ratio=0.02, p_delta=False, substeps=32, output_dt=gm.dt))
+    assert fine.roof_max[0] * 3.0 == pytest.approx(0.06825, rel=2e-4)
+    assert kernel_peak == pytest.approx(fine.roof_max[0] * 3.0, rel=1e-3)
+    assert fine.t_peak[0] == pytest.approx(2.3525, abs=0.02 / 32)
 
 
 def test_newmark_average_acceleration_period_elongation():

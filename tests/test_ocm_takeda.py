@@ -62,6 +62,27 @@ def test_branch_points_of_a_full_history():
     assert kr2 < ku_p and kr1 < K0  # the unloading/reloading lines are ordered as in Takeda's figure
 
 
+def test_new_peak_on_the_opposite_side_forgets_the_inner_point():
+    # Takeda et al. (1970) / Otani (1981): after the spring has gone beyond its largest excursion
+    # on one side, reloading toward the other side aims at that side's peak, not at an inner
+    # point left by an older, smaller cycle. History: +5 d_y, an inner reversal at +3 d_y on the
+    # way back up, then a new negative peak at -5 d_y, then reload positive.
+    f20 = FY + K2 * (20 - DY)
+    ku20 = KY * (DY / 20.0) ** GAM
+    dz1 = 20 - f20 / ku20
+    f_m2 = -(FC + K1 * (2 - DC))
+    dz2 = -2 + (-f_m2) / ((-f_m2 + FC) / (2 + DC))
+    f12 = f20 / (20 - dz2) * (12 - dz2)  # inner point I = (12, f12) on the reloading line
+    dz3 = 12 - f12 / ku20
+    fm20 = -f20
+    dz4 = -20 + f20 / ku20  # unloading from the new negative peak (-20, -f20)
+    kr = f20 / (20 - dz4)   # reloading aims at the positive peak (20, f20), not at I
+    path = [20.0, dz1, -2.0, dz2, 12.0, dz3, -20.0, dz4, 12.0, 20.0, 21.0]
+    expected = [f20, 0.0, f_m2, 0.0, f12, 0.0, fm20, 0.0, kr * (12 - dz4), f20, f20 + K2]
+    np.testing.assert_allclose(forces(path), expected, rtol=1e-10, atol=1e-10)
+    assert abs(kr * (12 - dz4) - f12) > 0.05 * f12  # aiming at I would give a different force
+
+
 def test_small_reversal_reloads_along_the_unloading_line_then_resumes_primary():
     # unload from the peak (6, f6) to d = 5 (force still > 0), then load again: back along the same
     # line to the peak and on along the primary curve.

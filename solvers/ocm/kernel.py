@@ -18,7 +18,8 @@ of the converged iterate become the committed ones. Convergence: max residual fo
 ground acceleration interpolated linearly. When a solver step does not converge in ``max_iter``
 iterations, the record step of that direction is redone from its start with twice as many sub-steps,
 up to ``2 ** max_level`` times as many; a record step that still fails is accepted and counted in
-``failures``. Damping ``C = a0 M + a1 K0`` (``K0`` the initial elastic chain stiffness, without
+``failures``. The drift maxima (storey and roof, per axis and as vectors) are taken at every solver
+step, not only at record steps: with sub-steps, a peak between two record samples counts. Damping ``C = a0 M + a1 K0`` (``K0`` the initial elastic chain stiffness, without
 P-Delta): stiffness-proportional (a0 = 0) or Rayleigh.
 
 The kernel is called on windows of record steps ``[k0, k1)`` so that the driver can report progress;
@@ -226,7 +227,15 @@ def run_window(k0, k1, ag_e, ag_n, dt_rec, nsub, max_level, tol, max_iter, dec,
         bk = np.empty((n, 8))
         bsb = np.empty((n, NSTATE))
         bss = np.empty((n, NSTATE))
+        # floor displacements at every accepted solver step of the record step, per direction
+        traj = np.empty((2, n, nsub << max_level))
+        ustart = np.empty((2, n))
+        uxy = np.empty((2, n))
+        m_used = np.zeros(2, dtype=np.int64)
         for k in range(k0, k1):
+            for i in range(n):
+                ustart[0, i] = u[so + i, 0]
+                ustart[1, i] = u[so + i, 1]
             ge0 = ag_e[k]
             gn0 = ag_n[k]
             ge1 = ag_e[k + 1]
@@ -254,6 +263,7 @@ def run_window(k0, k1, ag_e, ag_n, dt_rec, nsub, max_level, tol, max_iter, dec,
                     m = nsub * (1 << level)
                     h = dt_rec / m
                     ok = True
+                    done = 0
                     for jsub in range(m):
                         f = (jsub + 1.0) / m
                         if not _newmark_step(n, so, d, h, g0 + f * (g1 - g0), mass, cm, ck, spb,
@@ -262,6 +272,9 @@ def run_window(k0, k1, ag_e, ag_n, dt_rec, nsub, max_level, tol, max_iter, dec,
                                              dp, fscale[b], tol, max_iter):
                             ok = False
                             break
+                        for i in range(n):
+                            traj[d, i, jsub] = u[so + i, d]
+                        done += 1
                     if ok or level >= max_level:
                         break
                     if not backed_up:  # one step per record step: nothing was committed yet
@@ -269,6 +282,10 @@ def run_window(k0, k1, ag_e, ag_n, dt_rec, nsub, max_level, tol, max_iter, dec,
                         backed_up = True
                     level += 1
                 ok_all = ok_all and ok
+                m_used[d] = m
+                for jr in range(done, m):  # a failed step is accepted where it stopped
+                    for i in range(n):
+                        traj[d, i, jr] = u[so + i, d]
                 if m > mmax:
                     mmax = m
                 if level > lmax:
@@ -278,36 +295,22 @@ def run_window(k0, k1, ag_e, ag_n, dt_rec, nsub, max_level, tol, max_iter, dec,
             counts[b, SUBSTEPS] += mmax
             if lmax > counts[b, MAXLEVEL]:
                 counts[b, MAXLEVEL] = lmax
-            # response measures at the end of the record step
-            px = 0.0
-            py = 0.0
-            for i in range(n):
-                j = so + i
-                dx = u[j, 0] - px
-                dy = u[j, 1] - py
-                px = u[j, 0]
-                py = u[j, 1]
-                hh = height[j]
-                r = np.sqrt(dx * dx + dy * dy) / hh
-                if r > drift_max[j]:
-                    drift_max[j] = r
-                if abs(dx) / hh > drift_dir_max[j, 0]:
-                    drift_dir_max[j, 0] = abs(dx) / hh
-                if abs(dy) / hh > drift_dir_max[j, 1]:
-                    drift_dir_max[j, 1] = abs(dy) / hh
-            jr = so + n - 1
-            rr_ = np.sqrt(u[jr, 0] ** 2 + u[jr, 1] ** 2) / htot
-            if abs(u[jr, 0]) / htot > roof_dir_max[b, 0]:
-                roof_dir_max[b, 0] = abs(u[jr, 0]) / htot
-            if abs(u[jr, 1]) / htot > roof_dir_max[b, 1]:
-                roof_dir_max[b, 1] = abs(u[jr, 1]) / htot
-            if rr_ > roof_max[b]:
-                roof_max[b] = rr_
-                t_peak[b] = (k + 1) * dt_rec
-                for i in range(n):
-                    j = so + i
-                    u_peak[j, 0] = ct * u[j, 0] - st * u[j, 1]
-                    u_peak[j, 1] = st * u[j, 0] + ct * u[j, 1]
+            # response measures at every solver step of the record step (a direction stepped with
+            # fewer sub-steps than the other is interpolated linearly at the finer one's times)
+            mm = m_used[0] if m_used[0] > m_used[1] else m_used[1]
+            for jj in range(mm):
+                for d in range(2):
+                    md = m_used[d]
+                    pos = (jj + 1.0) * md / mm  # in sub-steps of direction d
+                    il = int(pos)
+                    w = pos - il
+                    for i in range(n):
+                        lo_v = ustart[d, i] if il == 0 else traj[d, i, il - 1]
+                        if w > 0.0:
+                            lo_v += w * (traj[d, i, il] - lo_v)
+                        uxy[d, i] = lo_v
+                _update_measures(b, n, so, height, htot, ct, st, uxy, (k + (jj + 1.0) / mm) * dt_rec,
+                                 drift_max, drift_dir_max, roof_max, roof_dir_max, t_peak, u_peak)
             if (k + 1) % dec == 0:
                 io = (k + 1) // dec
                 if io < hist.shape[2]:
@@ -315,6 +318,43 @@ def run_window(k0, k1, ag_e, ag_n, dt_rec, nsub, max_level, tol, max_iter, dec,
                         j = so + i
                         hist[j, 0, io] = ct * u[j, 0] - st * u[j, 1]
                         hist[j, 1, io] = st * u[j, 0] + ct * u[j, 1]
+
+
+@njit(cache=True)
+def _update_measures(b, n, so, height, htot, ct, st, uxy, t, drift_max, drift_dir_max, roof_max,
+                     roof_dir_max, t_peak, u_peak):
+    """Running maxima of the drift measures at time ``t`` (s) from floor displacements ``uxy``
+    (2, n) in building axes; ``u_peak`` (CRS axes) and ``t_peak`` follow the vector roof drift."""
+    px = 0.0
+    py = 0.0
+    for i in range(n):
+        j = so + i
+        dx = uxy[0, i] - px
+        dy = uxy[1, i] - py
+        px = uxy[0, i]
+        py = uxy[1, i]
+        hh = height[j]
+        r = np.sqrt(dx * dx + dy * dy) / hh
+        if r > drift_max[j]:
+            drift_max[j] = r
+        if abs(dx) / hh > drift_dir_max[j, 0]:
+            drift_dir_max[j, 0] = abs(dx) / hh
+        if abs(dy) / hh > drift_dir_max[j, 1]:
+            drift_dir_max[j, 1] = abs(dy) / hh
+    rx = uxy[0, n - 1]
+    ry = uxy[1, n - 1]
+    rr_ = np.sqrt(rx * rx + ry * ry) / htot
+    if abs(rx) / htot > roof_dir_max[b, 0]:
+        roof_dir_max[b, 0] = abs(rx) / htot
+    if abs(ry) / htot > roof_dir_max[b, 1]:
+        roof_dir_max[b, 1] = abs(ry) / htot
+    if rr_ > roof_max[b]:
+        roof_max[b] = rr_
+        t_peak[b] = t
+        for i in range(n):
+            j = so + i
+            u_peak[j, 0] = ct * uxy[0, i] - st * uxy[1, i]
+            u_peak[j, 1] = st * uxy[0, i] + ct * uxy[1, i]
 
 
 @njit(cache=True)

@@ -27,7 +27,10 @@ Rules implemented (the numbers refer to the branch codes of the state vector):
    *peak-oriented*); on reaching it, loading continues on the primary curve.
 4. **Inner loops across zero force**: a spring unloading from a point I on a reloading line (before
    the peak was reached) remembers I; when it next reloads on that side, it first aims at I and from
-   there at the peak (Takeda's "reloading toward the previous unloading point").
+   there at the peak (Takeda's "reloading toward the previous unloading point"). A new peak on
+   *either* side forgets both remembered points: after the spring has gone beyond its largest
+   excursion, reloading toward the opposite side aims at that side's peak (Takeda et al. 1970 as
+   stated by Otani 1981), not at an inner point of an older, smaller cycle.
 5. If the zero-force point already lies beyond the peak deformation of the side being reloaded (a
    degenerate case), reloading follows a line of slope ``k_0`` up to the primary curve.
 
@@ -182,11 +185,13 @@ def walk(p, s, d1):
                 if side > 0.0:
                     s[DPP] = d1
                     s[FPP] = f
-                    s[IPV] = 0.0
                 else:
                     s[DPN] = d1
                     s[FPN] = f
-                    s[INV] = 0.0
+                # a new peak ends every inner loop: reloading toward either side aims at that
+                # side's peak again (rule 4 only holds while the peaks stay where they are)
+                s[IPV] = 0.0
+                s[INV] = 0.0
                 break
             # reversal at the peak: unloading, resume the primary curve when coming back
             s[BR] = UNLOAD

@@ -21,10 +21,10 @@ dem:
 
 # Seismic stage. The embedded record is K-NET AOM005 (2018, 29 gal; data/ground_motion/README.md),
 # far weaker than what the study used (K-NET MYG013, Sendai, 2011; see README for the download).
-# It is scaled to a peak of 12 m/s^2, of the order of the >1 g peaks K-NET recorded in Miyagi in 2011,
-# so that the damaged case differs from the intact one (20 of the 58 houses collapse).
+# It is scaled to a peak of 14 m/s^2, of the order of the >1 g peaks K-NET recorded in Miyagi in 2011,
+# so that the damaged case differs from the intact one (32 of the 58 houses collapse; at 12 m/s^2, 6).
 ground_motion:
-  scale_to_pga: 12.0
+  scale_to_pga: 14.0
 
 # Arrows (v) and (vi): the tsunami model. A block of water with its surface at 30 m (12.5-13.5 m deep
 # over the low northern valley, dry on the hills: the study's 12 m block) along the north edge, moving

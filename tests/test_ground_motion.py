@@ -116,3 +116,70 @@ def test_horizontal_pair_different_dt():
     e, n, dt = gmod.horizontal_pair(a, b)
     assert dt == 0.01 and e.size == n.size == 301
     assert e[2] == pytest.approx(np.sin(0.1))
+
+
+def test_arias_window_holds_the_burst_and_is_cut_before_scaling():
+    # 40 s of weak noise with a 2 s burst at 21-23 s: the strongest 5 s window contains the burst
+    rng = np.random.default_rng(1)
+    dt = 0.01
+    t = np.arange(4001) * dt
+    e = 0.01 * rng.standard_normal(t.size)
+    burst = (t >= 21.0) & (t <= 23.0)
+    e[burst] += 2.0 * np.sin(2 * np.pi * 2.0 * t[burst])
+    n = 0.5 * e
+    t0 = gmod.arias_window_start(e, n, dt, 5.0)
+    assert 18.0 <= t0 <= 21.0 and t0 + 5.0 >= 23.0
+    ae, an, start = gmod.cut_window(e, n, dt, 5.0, "arias")
+    assert start == pytest.approx(t0) and ae.size == an.size == 501
+    assert ae[0] == 0.0  # tapered in: the building at rest sees no step of ground acceleration
+    assert np.max(np.abs(ae)) == pytest.approx(np.max(np.abs(e[burst])))
+    # a window as long as the record, or none, is the whole record from 0
+    assert gmod.cut_window(e, n, dt, None)[2] == 0.0
+    assert gmod.cut_window(e, None, dt, 50.0)[0].size == e.size
+    # a given start
+    ae, _, start = gmod.cut_window(e, None, dt, 2.0, 10.0)
+    assert start == 10.0 and ae.size == 201
+
+
+def test_bad_window_is_a_clear_error():
+    e = np.ones(1001)
+    with pytest.raises(ValueError, match="duration 0.0 s must be > 0"):
+        gmod.cut_window(e, None, 0.01, 0.0)
+    with pytest.raises(ValueError, match="duration -1.0 s must be > 0"):
+        gmod.cut_window(e, None, 0.01, -1.0)
+    with pytest.raises(ValueError, match="outside the record"):
+        gmod.cut_window(e, None, 0.01, 1.0, 10.5)
+    with pytest.raises(ValueError, match="neither a number"):
+        gmod.cut_window(e, None, 0.01, 1.0, "strongest")
+
+
+def test_load_motion_scales_the_window_not_the_record():
+    from solvers.ocm.run import load_motion
+
+    files = [KNET / "AOM0051801241951.EW", KNET / "AOM0051801241951.NS"]
+    ae, an, dt, meta = load_motion(files, scale_pga=12.0, duration=5.0)
+    assert max(np.max(np.abs(ae)), np.max(np.abs(an))) == pytest.approx(12.0)
+    assert ae.size == 501 and 25.0 < meta["window_start"] < 35.0  # AOM005: peak at 32-33 s
+    # the first 5 s (before the S wave) hold a tiny fraction of the window's energy
+    first, _, _, _ = load_motion(files, scale_pga=None, duration=5.0, window_start=0.0)
+    strong, _, _, _ = load_motion(files, scale_pga=None, duration=5.0)
+    assert np.sum(first ** 2) < 1e-3 * np.sum(strong ** 2)
+
+
+def test_knet_sampling_duration_and_count_must_agree(tmp_path):
+    src = (KNET / "CHB0031412312349.NS").read_text().splitlines()
+    bad = tmp_path / "BAD0002.NS"
+    lines = list(src)
+    lines[10] = "Sampling Freq(Hz) 200Hz"  # 60 s at 200 Hz would be 12000 samples, not 6000
+    bad.write_text("\n".join(lines))
+    with pytest.raises(ValueError, match=r"BAD0002\.NS, line 12: .*means 12000 samples, but the "
+                                         r"file holds 6000"):
+        gmod.read_knet(bad)
+    bad.write_text("\n".join(src[:-10]))  # truncated: the last 80 samples missing
+    with pytest.raises(ValueError, match=r"means 6000 samples, but the file holds 5920"):
+        gmod.read_knet(bad)
+    lines = list(src)
+    lines[11] = "Duration Time(s)  sixty"
+    bad.write_text("\n".join(lines))
+    with pytest.raises(ValueError, match=r"line 12: Duration Time 'sixty' is not a number"):
+        gmod.read_knet(bad)

@@ -145,3 +145,17 @@ def test_substepping_rescues_steps_whose_newton_iterations_fail():
     assert rescued.counts[0, 0] == 0 and rescued.counts[0, 2] >= 1
     assert rescued.counts[0, 1] > ae.size - 1  # more solver steps than record steps
     assert rescued.drift_max.max() == pytest.approx(ref.drift_max.max(), rel=1e-3)
+
+
+def test_bad_duration_or_window_stops_the_run_before_writing(models, tmp_path):
+    path, _ = models
+    out = tmp_path / "resp.nc"
+    for extra, msg in ((["--duration", "0"], "duration 0.0 s must be > 0"),
+                       (["--duration", "-5"], "duration -5.0 s must be > 0"),
+                       (["--duration", "5", "--window-start", "soon"], "neither seconds nor 'arias'"),
+                       (["--duration", "5", "--window-start", "500"], "outside the record")):
+        r = subprocess.run([sys.executable, "-m", "solvers.ocm", "run", str(path), "--motion",
+                            *MOTION, *extra, "--out", str(out)], cwd=ROOT, capture_output=True,
+                           text=True, timeout=300)
+        assert r.returncode == 2 and msg in r.stderr, (extra, r.stderr[-1000:])
+        assert not out.exists()

@@ -101,6 +101,18 @@ def test_products_have_contract_and_non_trivial_values(tiny_run):
     for f in sorted([*(out / "ccd").glob("*.nc"), *(out / "products").glob("*.nc")]):
         passed, report = cf_check(f)
         assert passed, report
+    # the seismic stage damages the city: the strongest 5 s of the record collapse some houses, so
+    # the damaged building layer (and the tsunami run on it) differs from the intact one
+    import shapefile
+
+    intact = shapefile.Reader(str(out / "ccd" / "buildings_intact.shp"))
+    damaged = shapefile.Reader(str(out / "ccd" / "buildings_damaged.shp"))
+    names = [f[0] for f in damaged.fields[1:]]
+    collapsed = [bool(r[names.index("collapsed")]) for r in damaged.records()]
+    assert 0 < sum(collapsed) < len(collapsed), collapsed
+    h_int = sorted(r[[f[0] for f in intact.fields[1:]].index("height")] for r in intact.records())
+    h_dam = sorted(r[names.index("height")] for r in damaged.records())
+    assert h_int != h_dam
     # the tiny scenario runs both solvers on 2 MPI ranks (mpi: in tiny.yaml)
     import json
 

@@ -1,6 +1,6 @@
 # Tiny scenario for CI and the workflow tests: the north-east corner of Merewether (about 16 houses
-# on 108 m x 120 m), 2 m particles, 1 s of tsunami, 5 s of ground motion. Complete on its own, so it
-# works whether Snakemake merges it over config/config.yaml or uses it alone.
+# on 108 m x 120 m), 2 m particles, 1 s of tsunami, the strongest 5 s of ground motion. Complete on
+# its own, so it works whether Snakemake merges it over config/config.yaml or uses it alone.
 scenario: tiny
 crs: "EPSG:32756"
 domain: {xmin: 382460.0, ymin: 6354560.0, xmax: 382568.0, ymax: 6354680.0}
@@ -16,8 +16,10 @@ dem:
     - {path: "data/merewether/topography1.zip", format: esri_ascii, crs: "EPSG:32756"}
   resolution: 1.0
 
+# The 5 s of strongest shaking (window_start: arias, the default), cut before scaling to the default
+# scenario's 14 m/s^2: 7 of the 18 houses collapse, so the damaged case differs from the intact one.
 ground_motion:
-  scale_to_pga: 12.0
+  scale_to_pga: 14.0
   duration: 5.0
 
 tsunami:

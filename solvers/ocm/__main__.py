@@ -30,7 +30,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="scale both components by one factor so the larger PGA is this (m/s2)")
     r.add_argument("--baseline-order", type=int, default=None,
                    help="polynomial baseline correction order 0-3 (default: none)")
-    r.add_argument("--duration", type=float, default=None, help="use only the first S seconds")
+    r.add_argument("--duration", type=float, default=None,
+                   help="run a window of S seconds of the record (default: all of it)")
+    r.add_argument("--window-start", default="arias",
+                   help="start of that window, s from the first sample, or 'arias' (default): "
+                        "the S seconds of strongest shaking (largest Arias intensity)")
     r.add_argument("--damping-ratio", type=float, default=0.03)
     r.add_argument("--damping", default="stiffness", choices=["stiffness", "rayleigh"])
     r.add_argument("--no-p-delta", action="store_true", help="ignore the P-Delta effect")
@@ -75,6 +79,16 @@ def _comm():
     return MPI.COMM_WORLD
 
 
+def _window_start(text):
+    if text == "arias":
+        return text
+    try:
+        return float(text)
+    except ValueError:
+        raise ValueError(f"--window-start {text!r} is neither seconds nor 'arias' -- fix: e.g. "
+                         "--window-start 20 or --window-start arias") from None
+
+
 def cmd_run(a, comm) -> int:
     from .run import run
     from .storey import SolverOptions
@@ -85,7 +99,7 @@ def cmd_run(a, comm) -> int:
     history = "python -m solvers.ocm " + " ".join(sys.argv[1:])
     run(a.models, a.motion, a.out, opt, a.format, a.units, a.scale_pga, a.baseline_order,
         a.duration, comm=comm if comm is not None and comm.Get_size() > 1 else None,
-        history=history)
+        history=history, window_start=_window_start(a.window_start))
     return 0
 
 

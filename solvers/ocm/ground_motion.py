@@ -14,7 +14,8 @@ Formats
   ``Memo.``), then integer counts, 8 per line. ``acc [gal] = count * num / den`` with ``Scale Factor``
   written ``num(gal)/den`` (e.g. ``7845(gal)/8223790``); the mean of the whole trace is then removed
   (NIED's counts carry the logger offset). After that, ``max|acc|`` equals ``Max. Acc. (gal)`` (checked
-  to 0.1 %, else the file is rejected as corrupt). File suffix is the component: ``.NS .EW .UD``
+  to 0.1 %, else the file is rejected as corrupt), and the sample count equals ``Duration Time`` x
+  ``Sampling Freq`` (within one sample, else the file is truncated or its header damaged). File suffix is the component: ``.NS .EW .UD``
   (K-NET) or ``.NS1 .EW1 .UD1`` (KiK-net borehole) / ``.NS2 .EW2 .UD2`` (surface). The times in the
   header are JST (UTC+9); the first sample is 15 s before ``Record Time`` (the trigger delay).
 * **PEER NGA AT2**: line 1 ``PEER NGA STRONG MOTION DATABASE RECORD``, line 2 event/date/station/
@@ -29,6 +30,9 @@ Processing
 ----------
 * :func:`scale_to_pga` multiplies one or several components by one factor so that the largest
   peak among them equals the target (keeps the ratio between the horizontal components).
+* :func:`cut_window`: the part of the record the SRA runs, either from a given start or the window
+  of the strongest shaking by Arias intensity; cut *before* scaling, so that the target PGA is the
+  peak of what the buildings feel.
 * :func:`baseline_correct`: least-squares polynomial baseline of order ``p`` (0-3) fitted to the
   *velocity* obtained by trapezoidal integration, whose derivative is subtracted from the
   acceleration (Boore 2005, "On pads and filters", BSSA 95(2): the simplest non-filter baseline
@@ -140,6 +144,17 @@ def read_knet(path) -> GroundMotion:
                        "the file is damaged; download it again") from None
     if len(counts) < 2:
         raise _err(path, 18, "no data after the header", "download the record again")
+    try:
+        stated_duration = float(header["Duration Time(s)"])
+    except ValueError:
+        raise _err(path, 12, f"Duration Time {header['Duration Time(s)']!r} is not a number",
+                   "repair the header") from None
+    expected = stated_duration / dt
+    if not stated_duration > 0 or abs(len(counts) - expected) > 1.0:
+        raise _err(path, 12, f"the header's Duration Time {stated_duration:g} s at Sampling Freq "
+                   f"{1.0 / dt:g} Hz means {expected:.0f} samples, but the file holds "
+                   f"{len(counts)}", "the file is truncated or its header is damaged; download "
+                   "it again")
     acc_gal = np.asarray(counts, dtype=np.float64) * scale
     acc_gal -= acc_gal.mean()
     got = float(np.max(np.abs(acc_gal)))
@@ -312,6 +327,70 @@ def baseline_correct(motion: GroundMotion, order: int = 1) -> GroundMotion:
         c, *_ = np.linalg.lstsq(A, v, rcond=None)
         a = a - sum(k * c[k - 1] * tn ** (k - 1) for k in range(1, order + 1)) / t[-1]
     return replace(motion, acc=a, meta={**motion.meta, "baseline_order": order})
+
+
+def arias_window_start(acc_east, acc_north, dt: float, duration: float) -> float:
+    """Start (s) of the ``duration``-second window holding the largest Arias intensity.
+
+    Arias (1970): ``I_a = pi / (2 g) * integral(a(t)^2 dt)``, here summed over both horizontal
+    components (``acc_north`` may be None). The window maximises ``I_a`` within it (trapezoidal
+    sums); the start is a multiple of ``dt``. A window as long as the record starts at 0.
+    """
+    a2 = np.asarray(acc_east, float) ** 2
+    if acc_north is not None:
+        a2 = a2 + np.asarray(acc_north, float) ** 2
+    n = int(math.floor(duration / dt + 1e-9))  # window length in steps
+    if n >= a2.size - 1:
+        return 0.0
+    seg = 0.5 * (a2[1:] + a2[:-1]) * dt  # energy of each step
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    energy = cum[n:] - cum[:-n]          # energy of the window starting at step i
+    return float(np.argmax(energy)) * dt
+
+
+def cut_window(acc_east, acc_north, dt: float, duration: float | None, start="arias",
+               taper_s: float = 1.0):
+    """The part of a record the SRA runs: ``duration`` seconds from ``start``.
+
+    ``start``: seconds from the first sample, or ``"arias"`` for the window of the strongest
+    shaking (:func:`arias_window_start`). ``duration`` None: to the end. A window that starts
+    inside the record (start > 0) is tapered in by a half-cosine over its first
+    ``min(taper_s, 5 % of the window)`` seconds, so that the building, at rest at the window's
+    start, does not receive a step of ground acceleration. Returns ``(east, north, start_s)``
+    (north None if none was given). Errors (ValueError): ``duration <= 0``, a negative start, or
+    a start beyond the end of the record.
+    """
+    ae = np.asarray(acc_east, float)
+    an = None if acc_north is None else np.asarray(acc_north, float)
+    if duration is not None and not duration > 0:
+        raise ValueError(f"ground-motion duration {duration} s must be > 0 -- fix: give a "
+                         "positive --duration / ground_motion.duration, or none for the whole record")
+    record = (ae.size - 1) * dt
+    if isinstance(start, str):
+        if start != "arias":
+            raise ValueError(f"ground-motion window start {start!r} is neither a number of "
+                             "seconds nor 'arias' -- fix: e.g. 20.0 or arias")
+        t0 = 0.0 if duration is None else arias_window_start(ae, an, dt, duration)
+    else:
+        t0 = float(start)
+        if t0 < 0 or t0 >= record:
+            raise ValueError(f"ground-motion window start {t0} s is outside the record (0 to "
+                             f"{record:g} s) -- fix: a start inside the record, or arias")
+    i0 = int(round(t0 / dt))
+    i1 = ae.size if duration is None else min(ae.size, i0 + int(math.floor(duration / dt + 1e-9)) + 1)
+    if i1 - i0 < 2:
+        raise ValueError(f"ground-motion window of {duration} s from {t0} s holds fewer than two "
+                         f"samples of {dt} s -- fix: a longer duration")
+    ae = ae[i0:i1].copy()
+    an = None if an is None else an[i0:i1].copy()
+    if i0 > 0:
+        nt = min(int(round(taper_s / dt)), int(0.05 * (i1 - i0)))
+        if nt > 0:
+            ramp = 0.5 * (1.0 - np.cos(np.pi * np.arange(nt) / nt))
+            ae[:nt] *= ramp
+            if an is not None:
+                an[:nt] *= ramp
+    return ae, an, i0 * dt
 
 
 def resample_to(motion: GroundMotion, dt: float, npts: int) -> np.ndarray:

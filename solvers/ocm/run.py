@@ -30,25 +30,38 @@ REDUCTION = ("members condensed once per building to storey springs per directio
 
 
 def load_motion(paths, fmt="auto", units="auto", scale_pga=None, baseline_order=None,
-                duration=None):
-    """East (and north) components -> (ag_east, ag_north, dt, meta) in m/s^2."""
+                duration=None, window_start="arias"):
+    """East (and north) components -> (ag_east, ag_north, dt, meta) in m/s^2.
+
+    Order: read, baseline-correct (whole record), put both on one time axis, cut the window
+    (:func:`solvers.ocm.ground_motion.cut_window`: ``duration`` seconds from ``window_start``, a
+    time in s or ``"arias"`` for the strongest shaking), then scale the window to ``scale_pga``.
+    """
     if not paths or len(paths) > 2:
         raise ValueError("give one or two ground-motion files: EAST [NORTH]")
     comps = [gm.read_motion(p, fmt, units) for p in paths]
     if baseline_order is not None and baseline_order >= 0:
         comps = [gm.baseline_correct(c, int(baseline_order)) for c in comps]
-    if scale_pga:
-        comps = gm.scale_to_pga(comps, float(scale_pga))
     east, north = comps[0], (comps[1] if len(comps) > 1 else None)
     ae, an, dt = gm.horizontal_pair(east, north)
-    if duration:
-        n = int(math.floor(float(duration) / dt + 1e-9)) + 1
-        ae, an = ae[:n], an[:n]
+    record_s = (ae.size - 1) * dt
+    ae, an_w, t0 = gm.cut_window(ae, an if north is not None else None, dt, duration, window_start)
+    an = an_w if an_w is not None else np.zeros_like(ae)
+    factor = 1.0
+    if scale_pga:
+        peak = max(float(np.max(np.abs(ae))), float(np.max(np.abs(an))))
+        if peak == 0.0:
+            raise ValueError(f"{paths[0]}: the ground-motion window from {t0:g} s is all zeros; "
+                             "cannot scale it to a PGA -- fix: another window_start or duration")
+        factor = float(scale_pga) / peak
+        ae, an = ae * factor, an * factor
     meta = {"files": [str(p) for p in paths], "components": [c.meta.get("component") for c in comps],
             "stations": [c.meta.get("station", "") for c in comps],
             "pga_east": float(np.max(np.abs(ae))), "pga_north": float(np.max(np.abs(an))),
-            "scale_factor": comps[0].meta.get("scale_factor", 1.0),
-            "baseline_order": baseline_order, "dt": dt, "duration": (ae.size - 1) * dt}
+            "scale_factor": factor, "baseline_order": baseline_order, "dt": dt,
+            "record_duration": record_s, "window_start": t0,
+            "window_start_rule": window_start if isinstance(window_start, str) else "given",
+            "duration": (ae.size - 1) * dt}
     return ae, an, dt, meta
 
 
@@ -98,14 +111,15 @@ def _local_results(skeletons, idx, cfg, ae, an, dt, opt, progress):
 
 def run(models_path, motion_paths, out_path, opt: SolverOptions | None = None, fmt="auto",
         units="auto", scale_pga=None, baseline_order=None, duration=None, comm=None,
-        history="") -> dict | None:
+        history="", window_start="arias") -> dict | None:
     """Run the SRA (module docstring). Returns a summary dict on rank 0, None elsewhere."""
     opt = opt or SolverOptions()
     opt.validate()
     rank, size = (comm.Get_rank(), comm.Get_size()) if comm is not None else (0, 1)
     t0 = time.perf_counter()
     skeletons, cfg, mattrs = read_models(models_path)
-    ae, an, dt, mmeta = load_motion(motion_paths, fmt, units, scale_pga, baseline_order, duration)
+    ae, an, dt, mmeta = load_motion(motion_paths, fmt, units, scale_pga, baseline_order, duration,
+                                    window_start)
     nb = len(skeletons)
     costs = [sk.n + 2.0 for sk in skeletons]
     parts = balance(costs, size)

@@ -72,7 +72,7 @@ def sra_options(gm, solver):
                          "(config) -- fix: set them alike or leave them auto")
     opts = [f"--format {fmts.pop()}", f"--units {units.pop()}"]
     for key, flag in (("scale_to_pga", "--scale-pga"), ("baseline_order", "--baseline-order"),
-                      ("duration", "--duration")):
+                      ("duration", "--duration"), ("window_start", "--window-start")):
         if gm.get(key) is not None:
             opts.append(f"{flag} {gm[key]}")
     opts += [f"--damping-ratio {solver['damping_ratio']}", f"--damping {solver['damping']}",

@@ -30,7 +30,11 @@ properties:
           units: {enum: [auto, g, gal, m/s2], default: auto, description: "units of a two-column file"}
       scale_to_pga: {type: [number, "null"], exclusiveMinimum: 0, default: null, description: "scale both components by one factor so that the larger peak ground acceleration is this (m/s^2); null: as recorded"}
       baseline_order: {type: [integer, "null"], minimum: 0, maximum: 3, default: null, description: "polynomial baseline correction of the velocity, order 0-3; null: none (K-NET and PEER records are already processed)"}
-      duration: {type: [number, "null"], exclusiveMinimum: 0, default: null, description: "use only the first seconds of the record (s); null: all"}
+      duration: {type: [number, "null"], exclusiveMinimum: 0, default: null, description: "run a window of this many seconds of the record, cut before scaling (s); null: all of it"}
+      window_start:
+        oneOf: [{type: number, minimum: 0}, {const: arias}]
+        default: arias
+        description: "start of the window: seconds from the record's first sample, or arias: the window of strongest shaking (largest Arias intensity of both components); a window starting inside the record is tapered in over min(1 s, 5 %)"
   seismic:
     type: object
     additionalProperties: false

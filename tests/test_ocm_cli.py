@@ -136,7 +136,7 @@ def test_substepping_rescues_steps_whose_newton_iterations_fail():
     # fully converged one (same equations; 1e-3 covers the finer steps of the rescued ones).
     sk = design_building(1, 20.0, 14.0, 250.0, 10.5, 3, CFG)
     m = StoreyModel.from_buildings([condense_building(sk, CFG)])
-    ae, an, dt, _ = load_motion(MOTION, scale_pga=8.0, duration=40.0)
+    ae, an, dt, _ = load_motion(MOTION, scale_pga=12.0, duration=40.0)  # past yield: drift 1/50
     ref = simulate(m, ae, an, dt, SolverOptions())
     assert ref.counts[0, 0] == 0
     bare = simulate(m, ae, an, dt, SolverOptions(max_iter=2, max_level=0))

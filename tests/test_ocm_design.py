@@ -143,3 +143,49 @@ def test_design_config_overrides_defaults():
     assert b.storey["Q"][0] == pytest.approx(a.storey["Q"][0] * 14 / 12 * 1.5)
     assert b.storey["mass"][0] == pytest.approx(a.storey["mass"][0] * 14 / 12)
     assert check_design(b, heavy)["ok"]
+
+
+def test_stiffness_factor_Fs():
+    # Notification 1792: R_s = r_s / mean(r_s), F_s = 1 if R_s >= 0.6 else 2 - R_s / 0.6
+    from solvers.ocm.design import stiffness_factor_Fs
+
+    fs = stiffness_factor_Fs([0.004, 0.004, 0.004, 0.012])  # a soft top storey: r_s 1/3 of others
+    rs = np.array([1, 1, 1, 1 / 3])
+    Rs = rs / rs.mean()
+    np.testing.assert_allclose(fs, [1.0, 1.0, 1.0, 2.0 - Rs[3] / 0.6])
+    assert fs[3] == pytest.approx(1.3333333333)
+
+
+def _joint_ratios(sk):
+    """Column-to-beam yield moment ratios at the interior joints, recomputed from the members."""
+    m = sk.members
+    out = []
+    for f in range(1, sk.n):
+        for i in range(1, sk.xs.size - 1):
+            for j in range(1, sk.ys.size - 1):
+                col = m["My"][(m["kind"] == 0) & ((m["level"] == f) | (m["level"] == f + 1))
+                              & (m["ix"] == i) & (m["iy"] == j)].sum()
+                bx = m["My"][(m["kind"] == 1) & (m["level"] == f) & (m["iy"] == j)
+                             & ((m["ix"] == i) | (m["ix"] == i - 1))].sum()
+                out.append(col / bx)
+    return np.array(out)
+
+
+def test_strong_column_weak_beam_and_ultimate_capacity(mid_rise):
+    # the default design: every interior joint has sum My,col >= sum My,beam ...
+    r = _joint_ratios(mid_rise)
+    assert r.size == 4 * 4 * 2 and r.min() >= 1.0 - 1e-6
+    chk = check_design(mid_rise, CFG)
+    assert chk["column_beam_ratio"] >= 1.0 - 1e-6 and chk["Qu_ratio"] >= 1.0 - 1e-6
+    assert mid_rise.design["column_beam_ratio"] == pytest.approx(chk["column_beam_ratio"], rel=1e-6)
+    # ... which the bending design alone does not give: without the check, weak columns
+    weak = design_building(11, 30.0, 18.0, 0.9 * 30 * 18, 17.5, 5,
+                           DesignConfig(column_beam_strength_ratio=0.0))
+    assert _joint_ratios(weak).min() < 0.9
+    assert not check_design(weak, CFG)["ok"]  # judged by the default rules, it fails
+    # a larger D_s (rank FD members, 0.45) demands more capacity: more bars, still passing
+    cfg_fd = DesignConfig(Ds=0.45)
+    fd = design_building(11, 30.0, 18.0, 0.9 * 30 * 18, 17.5, 5, cfg_fd)
+    chk_fd = check_design(fd, cfg_fd)
+    assert chk_fd["ok"] and chk_fd["Qu_ratio"] >= 1.0 - 1e-6
+    assert fd.members["at"].sum() > mid_rise.members["at"].sum()

@@ -32,7 +32,16 @@ No. 1793 (1980))
   ``Q_i`` at most 1/200 (Order Art. 82-2); (2) members: tension steel from ``M_L + M_E`` (beams) or
   ``M_E`` (columns), shear reinforcement from the short-term allowable shear; (3) the ultimate shear
   strength exceeds 1.1 times the shear at flexural yielding of the member (the code's condition that
-  members fail in flexure, not shear, for a ductile frame: MLIT Notification No. 594 (2007)).
+  members fail in flexure, not shear, for a ductile frame: MLIT Notification No. 594 (2007));
+  (4) strong column / weak beam: at every joint below the roof the columns' yield moments sum to
+  at least ``column_beam_strength_ratio`` (1.0) times the beams' (AIJ 1990 ultimate strength design
+  guidelines; the BSL itself sets no ratio for RC); (5) secondary design, ultimate lateral capacity
+  ``Q_u >= D_s F_es Q_ud`` per storey and direction (Enforcement Order Art. 82-3; MLIT
+  Notification No. 1792 (1980)): ``Q_ud`` the storey shear at ``C_0 = 1.0``, ``D_s = 0.30`` (RC
+  frame of rank FA members), ``F_es = F_e F_s`` (``F_e = 1`` for the doubly symmetric plan,
+  ``F_s`` from the storey stiffness ratios), ``Q_u`` by the nodal moment distribution method.
+  Checks (4) and (5) add bars (:func:`capacity_design`) before the shear reinforcement is chosen,
+  so that check (3) holds for the final bars.
 * Analysis for the checks: per direction, the parallel frames lumped into one planar frame (rigid
   diaphragm; :mod:`solvers.ocm.frame` with rigid joint zones, shear and axial deformation, gross
   sections, slab factor on beams); the lumped member forces are shared by the parallel members in
@@ -151,6 +160,9 @@ class DesignConfig:
     shear_ultimate_strain: float = 0.004  # rad, shear strain at Q_su
     shear_post_ratio: float = 0.001     # shear spring stiffness after Q_su / elastic
     unloading_exponent: float = 0.4     # Takeda gamma
+    column_beam_strength_ratio: float = 1.0  # sum M_y,col / sum M_y,beam at joints (SCWB)
+    Ds: float = 0.30                    # structural characteristic factor (RC frame, rank FA)
+    ultimate_C0: float = 1.0            # standard shear coefficient of the ultimate check
 
     @classmethod
     def from_dict(cls, d: dict | None) -> "DesignConfig":
@@ -283,6 +295,133 @@ def _pw_for(target, fn, cfg):
 
 def _ceil_step(x, step):
     return step * math.ceil(x / step - 1e-9)
+
+
+# ------------------------------------------------------------------------------- capacity design
+def stiffness_factor_Fs(drift):
+    """``F_s`` per storey from the design drift angles (n,) of one direction.
+
+    MLIT Notification No. 1792 (1980): storey stiffness ``r_s = 1 / drift angle`` under the design
+    loads, ratio ``R_s = r_s / mean(r_s)``; ``F_s = 1`` for ``R_s >= 0.6``, else ``2 - R_s / 0.6``.
+    """
+    rs = 1.0 / np.maximum(np.asarray(drift, float), 1e-30)
+    Rs = rs / rs.mean()
+    return np.where(Rs >= 0.6, 1.0, 2.0 - Rs / 0.6)
+
+
+def joint_column_beam_ratios(at_col, at_beam, Ncol, Dc, bb, d_b, sy, fc):
+    """Column-to-beam flexural strength ratio at every joint below the roof: (n-1, 2, mx, my).
+
+    At the joint of floor ``f`` (between storeys ``f-1`` and ``f``, 0-based) in direction ``d``:
+    ``(M_y,col below + M_y,col above) / sum M_y,beam`` of the beams of that direction framing into
+    it (one at an edge line, two inside), expected strengths, long-term axial forces, slab bars
+    not counted. The roof joints are exempt (a top-storey column hinge is no storey mechanism).
+    """
+    n, mx, my = Ncol.shape
+    out = np.full((max(n - 1, 0), 2, mx, my), np.inf)
+    for f in range(1, n):
+        out[f - 1] = _joint_ratios_at_floor(f, at_col[f - 1], at_col[f], at_beam, Ncol, Dc, d_b,
+                                            sy, fc)
+    return out
+
+
+def _joint_ratios_at_floor(f, at_below, at_above, at_beam, Ncol, Dc, d_b, sy, fc):
+    """(2, mx, my) column-to-beam strength ratios at the joints of floor ``f`` (see above)."""
+    _, mx, my = Ncol.shape
+    nbx = (np.arange(mx) > 0).astype(float) + (np.arange(mx) < mx - 1)
+    nby = (np.arange(my) > 0).astype(float) + (np.arange(my) < my - 1)
+    col = (column_yield_moment(at_below, Dc, Dc, Ncol[f - 1], sy, fc)
+           + column_yield_moment(at_above, Dc, Dc, Ncol[f], sy, fc))
+    out = np.empty((2, mx, my))
+    for d, nb in ((0, nbx[:, None]), (1, nby[None, :])):
+        beam = nb * beam_yield_moment(at_beam[f - 1, d], sy, d_b)
+        out[d] = np.where(beam > 0, col / np.where(beam > 0, beam, 1.0), np.inf)
+    return out
+
+
+def ultimate_storey_shears(at_col, at_beam, Ncol, res, Dc, d_b, h, rz, sy, fc):
+    """Ultimate lateral capacity ``Q_u`` (n, 2) of every storey by the nodal moment distribution
+    (:func:`solvers.ocm.condense.nodal_distribution`, the code's 節点振り分け法) on the lumped
+    planar frames of the design analysis ``res``; flexural mechanism (the shear design that
+    follows makes every member's ultimate shear exceed its flexural-yield shear)."""
+    from solvers.ocm.condense import nodal_distribution
+
+    n, mx, my = Ncol.shape
+    lf = np.full(n, h - 2 * rz)
+    lf[0] = h - rz
+    qu = np.zeros((n, 2))
+    for d in range(2):
+        r, _, par, _ = res[d]
+        m = mx if d == 0 else my
+        col_my = np.zeros((n, m))
+        for i in range(n):
+            N = Ncol[i] if d == 0 else Ncol[i].T  # (m lines, par columns per line)
+            col_my[i] = column_yield_moment(at_col[i], Dc, Dc, N, sy, fc).sum(axis=1)
+        beam_my = np.repeat((par * beam_yield_moment(at_beam[:, d], sy, d_b))[:, None], m - 1, 1)
+        qu[:, d] = nodal_distribution(r.col_m[..., 0], col_my, beam_my, np.full((n, m), np.inf),
+                                      np.repeat(lf[:, None], m, 1))
+    return qu
+
+
+def capacity_design(at_col, at_beam, Ncol, xs, ys, Dc, bb, d_b, h, rz, rz_b, Q, drift, res, cfg,
+                    max_rounds=40):
+    """Raise the bars (``at_col`` (n,), ``at_beam`` (n, 2), in place) until both checks pass:
+
+    1. **Strong column / weak beam**: at every joint below the roof the column-to-beam strength
+       ratio (:func:`joint_column_beam_ratios`) is at least ``column_beam_strength_ratio``
+       (default 1.0: a beam-sway mechanism, AIJ 1990 "Design Guidelines for Earthquake Resistant
+       RC Buildings Based on Ultimate Strength Concept"; ACI 318-19 18.7.3.2 asks 6/5). The
+       columns above and below a failing joint get the same extra steel, found by bisection.
+    2. **Ultimate lateral capacity** (secondary design, Building Standard Law Enforcement Order
+       Art. 82-3, MLIT Notifications No. 1792 (1980) and 594 (2007)): ``Q_u >= Q_un = D_s F_es
+       Q_ud`` in every storey and direction, with ``Q_ud = Z R_t A_i C_0' W_i`` at
+       ``C_0' = ultimate_C0`` (1.0), ``D_s`` (default 0.30: a moment frame of rank FA members,
+       which the shear margin of the design provides), ``F_es = F_e F_s`` with ``F_e = 1`` (a
+       doubly symmetric plan has no eccentricity) and ``F_s`` from :func:`stiffness_factor_Fs`.
+       A storey short of capacity gets its columns' and its floor beams' bars scaled by
+       ``Q_un / Q_u`` (and then the columns again checked by rule 1).
+
+    Returns dict(column_beam_ratio, Qu_ratio (min Q_u / Q_un), Fs (max), Qu, Qun) or None when
+    the rounds run out (the caller then enlarges the sections).
+    """
+    sy = cfg.steel_yield * cfg.steel_strength_factor
+    fc = cfg.concrete_strength
+    n = at_col.size
+    Qud = np.asarray(Q, float) / cfg.C0 * cfg.ultimate_C0
+    Fs = np.stack([stiffness_factor_Fs(drift[:, d]) for d in range(2)], axis=1)
+    Qun = cfg.Ds * Fs * Qud[:, None]
+    need = cfg.column_beam_strength_ratio
+    for _ in range(max_rounds):
+        for f in range(1, n):  # extra column steel only ever raises the ratio at other joints
+            def worst(extra, f=f):
+                return _joint_ratios_at_floor(f, at_col[f - 1] + extra, at_col[f] + extra, at_beam,
+                                              Ncol, Dc, d_b, sy, fc).min()
+            if worst(0.0) >= need:
+                continue
+            lo, hi = 0.0, 1e-3 * Dc * Dc
+            while worst(hi) < need:
+                hi *= 2.0
+                if hi > 0.2 * Dc * Dc:
+                    return None
+            for _ in range(40):
+                mid = 0.5 * (lo + hi)
+                lo, hi = (mid, hi) if worst(mid) < need else (lo, mid)
+            at_col[f - 1] += hi
+            at_col[f] += hi
+        qu = ultimate_storey_shears(at_col, at_beam, Ncol, res, Dc, d_b, h, rz, sy, fc)
+        short = qu < Qun * (1.0 - 1e-9)
+        if not short.any():
+            jr = joint_column_beam_ratios(at_col, at_beam, Ncol, Dc, bb, d_b, sy, fc)
+            return dict(column_beam_ratio=float(jr.min()) if jr.size else float("inf"),
+                        Qu_ratio=float((qu / Qun).min()), Fs=float(Fs.max()), Qu=qu, Qun=Qun)
+        for i in range(n):
+            if short[i].any():
+                f = 1.02 * float((Qun[i] / qu[i]).max())
+                at_col[i] *= f
+                for d in range(2):
+                    if short[i, d]:
+                        at_beam[i, d] *= f
+    return None
 
 
 # ---------------------------------------------------------------------------------- the skeleton
@@ -433,14 +572,14 @@ def design_building(bid, lx, ly, area, height, storeys, cfg: DesignConfig, angle
             Dc += cfg.size_step
             Db += cfg.size_step
             continue
-        # ---- reinforcement
+        # ---- reinforcement (a): bending, from the design moments
         at_beam = np.zeros((n, 2))
         pw_beam = np.zeros((n, 2))
-        at_col = np.zeros(n)
         pw_col = np.zeros(n)
         ratio = dict(beam_moment=0.0, beam_shear=0.0, column_moment=0.0, column_shear=0.0)
         MEc = np.zeros((n, mx, my))  # column seismic moment demand per actual column (max of dirs)
         QEc = np.zeros((n, mx, my))
+        beam_demand = {}
         for dirn in range(2):
             r, phi, par, beam_q = res[dirn]
             lines = xs if dirn == 0 else ys
@@ -450,28 +589,13 @@ def design_building(bid, lx, ly, area, height, storeys, cfg: DesignConfig, angle
             MG = np.abs(r.beam_m[..., 1]) * beam_q.max() / beam_q.sum()  # gravity share
             Md = (ME + MG).max(axis=(1, 2))                 # per floor
             jb = 7.0 / 8.0 * d_b
-            at = np.maximum(Md / (sy_nom * jb), cfg.pt_min_beam * bb * d_b)
-            at_beam[:, dirn] = at
-            # shear: primary (allowable) and ductility (ultimate >= margin x mechanism shear);
+            at_beam[:, dirn] = np.maximum(Md / (sy_nom * jb), cfg.pt_min_beam * bb * d_b)
             # the grid is uniform, so the largest seismic shear of a floor governs its beams
             L0 = float(spans.min() - Dc)        # clear span (shear span ratio)
             Lf = float(spans.min() - 2 * rz_b)  # flexible length (moments at its ends)
             QE = ((np.abs(r.beam_m[..., 0, 0] + r.beam_m[..., 1, 0]) / Lf) * share).max(axis=1)
             QL = beam_q.max() * spans.max() / 2.0
-            MQd = (L0 / 2.0) / d_b
-            for i in range(n):
-                My = beam_yield_moment(at[i], sy, d_b)
-                pt = at[i] / (bb * d_b)
-                p1 = _pw_for(QL + cfg.shear_design_factor * QE[i],
-                             lambda p: allowable_shear(bb, d_b, p, fc, swy, MQd), cfg)
-                p2 = _pw_for(cfg.shear_margin * (QL + 2.0 * My / Lf),
-                             lambda p: arakawa_shear(bb, d_b, pt, p, fc, swy, MQd,
-                                                     coef=cfg.arakawa_coefficient), cfg)
-                if p1 is None or p2 is None:
-                    ok = False
-                    break
-                pw_beam[i, dirn] = max(cfg.pw_min, p1, p2)
-                ratio["beam_moment"] = max(ratio["beam_moment"], Md[i] / (at[i] * sy_nom * jb))
+            beam_demand[dirn] = (Md, jb, QE, QL, (L0 / 2.0) / d_b, Lf)
             # column seismic moments, per actual column (the lumped line has `par` columns)
             cm = np.abs(r.col_m[..., 0]).max(axis=2) / par   # (n, m)
             cv = np.abs(r.col_v[..., 0]) / par
@@ -481,13 +605,8 @@ def design_building(bid, lx, ly, area, height, storeys, cfg: DesignConfig, angle
             else:
                 MEc = np.maximum(MEc, cm[:, None, :])
                 QEc = np.maximum(QEc, cv[:, None, :])
-        if not ok or at_beam.max() > cfg.pt_max * bb * d_b:
-            Dc += cfg.size_step
-            Db += cfg.size_step
-            continue
-        h0 = h - Db                 # clear height (shear span ratio)
-        hf = h - 2 * rz             # flexible length above the first storey (moments at its ends)
-        MQd_c = (h0 / 2.0) / d_c
+        at_col = np.zeros(n)
+        groups = []
         for i in range(n):
             # columns of a storey differ only by their axial force (tributary area): one group each
             Ns, inv = np.unique(np.round(Ncol[i].ravel(), 3), return_inverse=True)
@@ -495,9 +614,40 @@ def design_building(bid, lx, ly, area, height, storeys, cfg: DesignConfig, angle
             QE_g = np.zeros(Ns.size)
             np.maximum.at(ME_g, inv, MEc[i].ravel())
             np.maximum.at(QE_g, inv, QEc[i].ravel())
+            groups.append((Ns, ME_g, QE_g))
             need = max(column_at_for_moment(ME_g[g], Dc, Dc, Ns[g], sy_nom, fc)
                        for g in range(Ns.size))
             at_col[i] = max(need, cfg.pg_min_column / 3.0 * Dc * Dc)
+        # ---- reinforcement (b): capacity design -- strong columns, ultimate lateral capacity
+        cap = capacity_design(at_col, at_beam, Ncol, xs, ys, Dc, bb, d_b, h, rz, rz_b,
+                              Q, drift, res, cfg)
+        if cap is None or max(at_beam.max() / (bb * d_b), at_col.max() / (Dc * d_c)) > cfg.pt_max:
+            Dc += cfg.size_step
+            Db += cfg.size_step
+            continue
+        # ---- reinforcement (c): shear, from the final bars -- primary (allowable) and ductility
+        # (ultimate >= margin x the shear at flexural yielding of both ends)
+        for dirn in range(2):
+            Md, jb, QE, QL, MQd, Lf = beam_demand[dirn]
+            for i in range(n):
+                My = beam_yield_moment(at_beam[i, dirn], sy, d_b)
+                pt = at_beam[i, dirn] / (bb * d_b)
+                p1 = _pw_for(QL + cfg.shear_design_factor * QE[i],
+                             lambda p: allowable_shear(bb, d_b, p, fc, swy, MQd), cfg)
+                p2 = _pw_for(cfg.shear_margin * (QL + 2.0 * My / Lf),
+                             lambda p: arakawa_shear(bb, d_b, pt, p, fc, swy, MQd,
+                                                     coef=cfg.arakawa_coefficient), cfg)
+                if p1 is None or p2 is None:
+                    ok = False
+                    break
+                pw_beam[i, dirn] = max(cfg.pw_min, p1, p2)
+                ratio["beam_moment"] = max(ratio["beam_moment"],
+                                           Md[i] / (at_beam[i, dirn] * sy_nom * jb))
+        h0 = h - Db                 # clear height (shear span ratio)
+        hf = h - 2 * rz             # flexible length above the first storey (moments at its ends)
+        MQd_c = (h0 / 2.0) / d_c
+        for i in range(n if ok else 0):
+            Ns, ME_g, QE_g = groups[i]
             pt = at_col[i] / (Dc * d_c)
             pw_i = cfg.pw_min
             for g in range(Ns.size):
@@ -517,7 +667,7 @@ def design_building(bid, lx, ly, area, height, storeys, cfg: DesignConfig, angle
             if not ok:
                 break
             pw_col[i] = pw_i
-        if not ok or at_col.max() > cfg.pt_max * Dc * d_c:
+        if not ok:
             Dc += cfg.size_step
             Db += cfg.size_step
             continue
@@ -532,7 +682,8 @@ def design_building(bid, lx, ly, area, height, storeys, cfg: DesignConfig, angle
     design = dict(T_code=T, Rt=Rt, C0=cfg.C0, Z=cfg.Z, Dc=Dc, Db=Db, bb=bb,
                   drift_ratio=float(drift.max() / cfg.drift_limit),
                   beam_moment_ratio=ratio["beam_moment"], column_moment_ratio=ratio["column_moment"],
-                  iterations=iterations, ok=True, nx_spans=nxs, ny_spans=nys, rho=rho)
+                  column_beam_ratio=cap["column_beam_ratio"], Qu_ratio=cap["Qu_ratio"],
+                  Fs=cap["Fs"], Ds=cfg.Ds, iterations=iterations, ok=True, nx_spans=nxs, ny_spans=nys, rho=rho)
     sk = Skeleton(int(bid), float(angle), tuple(map(float, centroid)), float(lx), float(ly),
                   float(area), float(height), n, xs, ys, storey, mem, design)
     sk.nodes = nodes
@@ -603,7 +754,7 @@ def check_design(sk: Skeleton, cfg: DesignConfig) -> dict:
     with the columns' shear deformation), and every member's demand is compared with the capacity
     implied by its stored reinforcement. Returns the ratios (<= 1 passes) and ``ok``.
     """
-    from solvers.ocm.condense import lumped_frame
+    from solvers.ocm.condense import condense_building, lumped_frame
 
     n, mem = sk.n, sk.members
     h = float(sk.storey["h"][0])
@@ -650,10 +801,35 @@ def check_design(sk: Skeleton, cfg: DesignConfig) -> dict:
             shear_ratio = max(shear_ratio, cfg.shear_margin * 2 * mem["My"][e] / Lf / mem["Qsu"][e])
     c = mem["kind"] == 0
     axial = float(np.max(mem["N"][c] / (mem["b"][c] * mem["D"][c] * fc)))
+    # strong column / weak beam at every joint below the roof, from the stored yield moments
+    mx, my = len(sk.xs), len(sk.ys)
+    col_my = np.zeros((n + 1, mx, my))   # sum of column yield moments meeting at each joint
+    beam_my = np.zeros((n + 1, 2, mx, my))
+    lv, ix, iy, My = (mem["level"].astype(int), mem["ix"].astype(int), mem["iy"].astype(int),
+                      mem["My"])
+    for lvl_off in (-1, 0):  # a column of storey s reaches the joints of floors s-1 and s
+        np.add.at(col_my, (lv[c] + lvl_off, ix[c], iy[c]), My[c])
+    for kind, d, di, dj in ((1, 0, 1, 0), (2, 1, 0, 1)):
+        e = mem["kind"] == kind
+        np.add.at(beam_my, (lv[e], d, ix[e], iy[e]), My[e])
+        np.add.at(beam_my, (lv[e], d, ix[e] + di, iy[e] + dj), My[e])
+    inner = beam_my[1:n] > 0
+    scwb = (col_my[1:n, None] / np.where(inner, beam_my[1:n], 1.0))[inner]
+    # ultimate lateral capacity: the condensed storeys' yield shears (nodal distribution on the
+    # stored members, each column line capped at its Q_su) against D_s F_es Q_ud
+    cond = condense_building(sk, cfg)
+    Qud = Q / cfg.C0 * cfg.ultimate_C0
+    qu_ratio = min(float(np.min(cond["diagnostics"][d]["Qy"]
+                                / (cfg.Ds * stiffness_factor_Fs(drift[:, d]) * Qud)))
+                   for d in range(2))
     out = dict(T=T, Q=Q, drift=drift, drift_ratio=float(drift.max() / cfg.drift_limit),
                beam_moment_ratio=beam_ratio, column_moment_ratio=col_ratio,
-               shear_ratio=shear_ratio, axial_ratio=axial / cfg.axial_ratio_max)
+               shear_ratio=shear_ratio, axial_ratio=axial / cfg.axial_ratio_max,
+               column_beam_ratio=float(scwb.min()) if scwb.size else float("inf"),
+               Qu_ratio=qu_ratio)
     tol = 1.0 + 1e-6
-    out["ok"] = all(out[k] <= tol for k in ("drift_ratio", "beam_moment_ratio",
-                                            "column_moment_ratio", "shear_ratio", "axial_ratio"))
+    out["ok"] = (all(out[k] <= tol for k in ("drift_ratio", "beam_moment_ratio",
+                                             "column_moment_ratio", "shear_ratio", "axial_ratio"))
+                 and out["column_beam_ratio"] * tol >= cfg.column_beam_strength_ratio
+                 and out["Qu_ratio"] * tol >= 1.0)
     return out

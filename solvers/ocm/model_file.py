@@ -15,6 +15,8 @@ building            bid          building id (the CCD ``bid``)
                     Dc, Db, bb   column side, beam depth and width (m)
                     drift_ratio  max design storey drift / limit (<= 1 passes)
                     beam_moment_ratio, column_moment_ratio: demand / allowable (<= 1)
+                    column_beam_ratio  min sum My,col / sum My,beam at joints (>= 1)
+                    Qu_ratio     min Q_u / (D_s F_es Q_ud) (>= 1); Fs, Ds: its factors
                     design_ok    1 when every check passed
 storey              h            storey height (m); mass: floor mass on top of it (kg)
                     weight_above gravity load carried by the storey (N)
@@ -48,6 +50,7 @@ Formulas: :mod:`solvers.ocm.design`.
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -67,6 +70,11 @@ BUILDING_VARS = {
     "bb": ("m", "beam width"), "drift_ratio": ("1", "max design drift / drift limit"),
     "beam_moment_ratio": ("1", "max beam moment demand / allowable"),
     "column_moment_ratio": ("1", "max column moment demand / allowable"),
+    "column_beam_ratio": ("1", "min column-to-beam yield moment ratio at the joints below the "
+                          "roof (NaN: no such joint)"),
+    "Qu_ratio": ("1", "min ultimate lateral capacity Q_u / (D_s F_es Q_ud) over storeys"),
+    "Fs": ("1", "largest stiffness-ratio factor F_s of the ultimate check"),
+    "Ds": ("1", "structural characteristic factor D_s of the ultimate check"),
     "design_ok": ("1", "1 if every design check passed"),
     "nx_spans": ("1", "spans along x"), "ny_spans": ("1", "spans along y"),
 }
@@ -128,7 +136,10 @@ def write_models(path, skeletons: list[Skeleton], cfg: DesignConfig, history: st
                    T_code=d["T_code"], Rt=d["Rt"], C0=d["C0"], Z=d["Z"], Dc=d["Dc"], Db=d["Db"],
                    bb=d["bb"], drift_ratio=d["drift_ratio"],
                    beam_moment_ratio=d["beam_moment_ratio"],
-                   column_moment_ratio=d["column_moment_ratio"], design_ok=int(bool(d["ok"])),
+                   column_moment_ratio=d["column_moment_ratio"],
+                   column_beam_ratio=(d["column_beam_ratio"] if math.isfinite(d["column_beam_ratio"])
+                                      else math.nan),
+                   Qu_ratio=d["Qu_ratio"], Fs=d["Fs"], Ds=d["Ds"], design_ok=int(bool(d["ok"])),
                    nx_spans=d["nx_spans"], ny_spans=d["ny_spans"])
         for k in BUILDING_VARS:
             bvals[k].append(row[k])
@@ -197,7 +208,10 @@ def read_models(path) -> tuple[list[Skeleton], DesignConfig, dict]:
         gy0, gyc = int(v["grid_y_start"][b]), int(v["grid_y_count"][b])
         design = {k: v[k][b].item() for k in ("T_code", "Rt", "C0", "Z", "Dc", "Db", "bb",
                                               "drift_ratio", "beam_moment_ratio",
-                                              "column_moment_ratio", "nx_spans", "ny_spans")}
+                                              "column_moment_ratio", "nx_spans", "ny_spans",
+                                              "Qu_ratio", "Fs", "Ds")}
+        cb = float(v["column_beam_ratio"][b])
+        design["column_beam_ratio"] = cb if math.isfinite(cb) else math.inf
         design["ok"] = bool(v["design_ok"][b])
         sk = Skeleton(bid, float(v["angle"][b]), (float(v["centroid_x"][b]),
                       float(v["centroid_y"][b])), float(v["lx"][b]), float(v["ly"][b]),

@@ -83,6 +83,9 @@ properties:
           shear_ultimate_strain: {type: number, default: 0.004, description: "shear strain of a column (storey drift / height) at the ultimate shear strength (rad)"}
           shear_post_ratio: {type: number, default: 0.001, description: "shear spring stiffness after the ultimate strength / elastic (1)"}
           unloading_exponent: {type: number, default: 0.4, description: "Takeda unloading exponent gamma in k_y (d_y / d_m)^gamma (0.4) (1)"}
+          column_beam_strength_ratio: {type: number, minimum: 0, default: 1.0, description: "strong column / weak beam: least sum of column yield moments / sum of beam yield moments at every joint below the roof (1.0 beam-sway mechanism, AIJ 1990; ACI 318: 1.2; 0: no check) (1)"}
+          Ds: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.3, description: "structural characteristic factor of the ultimate lateral capacity check Q_u >= D_s F_es Q_ud (RC moment frame: 0.30 rank FA ... 0.45 rank FD) (1)"}
+          ultimate_C0: {type: number, exclusiveMinimum: 0, default: 1.0, description: "standard shear coefficient of Q_ud in the ultimate check (1)"}
       solver:
         type: object
         additionalProperties: false

@@ -132,7 +132,9 @@ def test_mpi_run_equals_serial(case, nranks):
                                                                          "fluid_mass", "n_fluid")),
                        ("loads.csv", ("body", "Fx", "Fz", "My", "p_max", "wetted_area"))):
         a, b = read_csv_table(d / "serial" / name), read_csv_table(out / name)
-        assert np.array_equal(a["time"], b["time"])
+        # same steps; a process that compiled the kernels itself and one that loaded them from
+        # numba's cache may round differently (1e-16 relative in dt), hence not array_equal
+        np.testing.assert_allclose(b["time"], a["time"], rtol=1e-12, atol=0.0)
         for c in cols:
             np.testing.assert_allclose(b[c], a[c], rtol=1e-9, atol=1e-9, err_msg=f"{name} {c}")
 

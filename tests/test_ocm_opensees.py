@@ -112,3 +112,111 @@ def test_sdof_el_centro_matches_opensees(case):
         assert peak_ops > 5 * dy  # well into the nonlinear range
         # unloading stiffnesses differ by (d_c/d_y)^0.4 ~ 0.4 % at this backbone: 1 % on the peak
         assert peak_ours == pytest.approx(peak_ops, rel=0.01)
+
+
+# ------------------------------------------------------------------ member-level frames
+def _frames(case):
+    from solvers.ocm.design import DesignConfig, design_building
+
+    cfg = DesignConfig()
+    if case == "portal":  # one bay, one storey (6 m x 6 m, 3.5 m high)
+        return design_building(1, 6.0, 6.0, 36.0, 3.5, 1, cfg), cfg
+    # three bays (18 m / 6 m) by two, five storeys of 3.5 m
+    return design_building(2, 18.0, 12.0, 216.0, 17.5, 5, cfg), cfg
+
+
+def _linear_springs(model):
+    """The model with every spring linear at its initial stiffness (elastic verification)."""
+    for e in range(model.springs.shape[0]):
+        for c in range(3):
+            p = model.springs[e, c]
+            if p[0] > 0.0:
+                k0 = p[1] / p[0]
+                model.springs[e, c] = takeda.linear_params(k0, d_ref=1.0)
+    return model
+
+
+def _near_bilinear(model):
+    """Flexural springs that crack at 0.99 of their yield moment with the yield secant as the
+    initial stiffness (where Hysteretic's and Takeda's unloading stiffnesses differ by
+    (d_c / d_y)^0.4 ~ 0.4 %); shear springs linear."""
+    for e in range(model.springs.shape[0]):
+        for c in range(2):
+            dc, fc, dy, fy, k2, gam = model.springs[e, c]
+            k0 = fy / dy  # the yield secant; then half of it over the last 1 % to the yield
+            model.springs[e, c] = takeda.takeda_params(0.99 * dy, 0.99 * fy, 1.01 * dy, fy,
+                                                       min(k2, 0.05 * k0), gam)
+        p = model.springs[e, 2]
+        model.springs[e, 2] = takeda.linear_params(p[1] / p[0], d_ref=1.0)
+    return model
+
+
+def _compare_frame(ops, sk, cfg, model, pga, duration, nsub=2):
+    from solvers.ocm import members as mm
+    from solvers.ocm.opensees_frame import OpenSeesFrame
+    from solvers.ocm.run import load_motion
+
+    knet = DATA / "knet"
+    ae, _, dt, _ = load_motion([knet / "AOM0051801241951.EW"], scale_pga=pga, duration=duration)
+    ae = np.append(ae, 0.0)  # OpenSees' Path series is 0 at its very last instant
+    opt = SolverOptions(p_delta=False, substeps=nsub, output_dt=dt)
+    ours = mm.simulate_members(model, ae, None, dt, opt)
+    assert ours.counts[0, 0] == 0
+    frame = OpenSeesFrame(ops, model, 0, sk.xs)
+    frame.gravity()
+    T = frame.periods(3)
+    ct = math.cos(sk.angle)
+    w1 = 2 * math.pi / ours.periods[0, 0, 0]
+    hist, peak = frame.transient(ct * ae, dt, nsub, 0.0, 2 * 0.03 / w1)
+    ops.wipe()
+    ux = (ct * ours.disp[:, 0] + math.sin(sk.angle) * ours.disp[:, 1]).astype(float)
+    roof_ours = ours.roof_dir_max[0, 0] * sk.height
+    return ours, T, hist, peak, ux, roof_ours
+
+
+@pytest.mark.parametrize("case", ["portal", "five_storey"])
+def test_member_frame_periods_match_opensees(case):
+    # the designed frame after gravity: lateral periods of the member model (static condensation
+    # of the joint DOFs) against OpenSees' eigen analysis of the same frame
+    ops = _opensees()
+    from solvers.ocm import members as mm
+    from solvers.ocm.opensees_frame import OpenSeesFrame
+
+    sk, cfg = _frames(case)
+    model = mm.build_member_model([sk], cfg)
+    _, _, _, _, _, lat_k, gres = mm.frame_initial_state(model, p_delta=False)
+    assert gres.max() < 1e-9  # gravity in equilibrium
+    ms = model.mass[:sk.n]
+    w2 = np.sort(np.linalg.eigvalsh(lat_k[0] / np.sqrt(np.outer(ms, ms))))
+    frame = OpenSeesFrame(ops, model, 0, sk.xs)
+    frame.gravity()
+    T = frame.periods(3)
+    ops.wipe()
+    np.testing.assert_allclose(2 * np.pi / np.sqrt(w2[:T.size]), T, rtol=1e-4)
+
+
+def test_portal_linear_history_matches_opensees():
+    ops = _opensees()
+    from solvers.ocm import members as mm
+
+    sk, cfg = _frames("portal")
+    model = _linear_springs(mm.build_member_model([sk], cfg))
+    ours, T, hist, peak, ux, roof = _compare_frame(ops, sk, cfg, model, 1.0, 5.0)
+    np.testing.assert_allclose(ours.periods[0, 0, :1], T, rtol=1e-4)
+    # float32 storage of our history; rigid zones and ties 1e6 times stiffer in OpenSees
+    np.testing.assert_allclose(ux[-1], hist[-1], atol=1e-4 * peak[-1])
+    assert roof == pytest.approx(peak[-1], rel=1e-4)
+
+
+def test_portal_nonlinear_peak_matches_opensees():
+    # near-bilinear end springs: both hinges form; peaks within 5 % (measured -0.2 %; the
+    # three-bay five-storey frame: +1.6 % at the roof, benchmarks/verify_members_opensees.py)
+    ops = _opensees()
+    from solvers.ocm import members as mm
+
+    sk, cfg = _frames("portal")
+    model = _near_bilinear(mm.build_member_model([sk], cfg))
+    ours, T, hist, peak, ux, roof = _compare_frame(ops, sk, cfg, model, 8.0, 5.0)
+    assert (ours.first_yield[:, :2] >= 0).sum() >= 4  # hinges at both ends of both columns
+    assert peak[-1] / sk.height > 0.005  # beyond the design drift limit
+    assert roof == pytest.approx(peak[-1], rel=0.05)

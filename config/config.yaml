@@ -22,7 +22,8 @@ dem:
 # Seismic stage. The embedded record is K-NET AOM005 (2018, 29 gal; data/ground_motion/README.md),
 # far weaker than what the study used (K-NET MYG013, Sendai, 2011; see README for the download).
 # It is scaled to a peak of 14 m/s^2, of the order of the >1 g peaks K-NET recorded in Miyagi in 2011,
-# so that the damaged case differs from the intact one (32 of the 58 houses collapse; at 12 m/s^2, 6).
+# so that the damaged case differs from the intact one (25 of the 58 houses collapse with the default
+# member-level model, 32 with seismic.solver.model: storey_chain).
 ground_motion:
   scale_to_pga: 14.0
 

@@ -17,7 +17,8 @@ dem:
   resolution: 1.0
 
 # The 5 s of strongest shaking (window_start: arias, the default), cut before scaling to the default
-# scenario's 14 m/s^2: 7 of the 18 houses collapse, so the damaged case differs from the intact one.
+# scenario's 14 m/s^2: 4 of the 18 houses collapse (member-level model; 7 with the storey chain), so
+# the damaged case differs from the intact one.
 ground_motion:
   scale_to_pga: 14.0
   duration: 5.0

@@ -35,6 +35,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--window-start", default="arias",
                    help="start of that window, s from the first sample, or 'arias' (default): "
                         "the S seconds of strongest shaking (largest Arias intensity)")
+    r.add_argument("--model", default="members", choices=["members", "storey_chain"],
+                   help="member-level frames (default) or the condensed storey chain (faster)")
     r.add_argument("--damping-ratio", type=float, default=0.03)
     r.add_argument("--damping", default="stiffness", choices=["stiffness", "rayleigh"])
     r.add_argument("--no-p-delta", action="store_true", help="ignore the P-Delta effect")
@@ -95,7 +97,7 @@ def cmd_run(a, comm) -> int:
 
     opt = SolverOptions(damping_ratio=a.damping_ratio, damping=a.damping, p_delta=not a.no_p_delta,
                         substeps=a.substeps, max_level=a.max_level, tol=a.tol, max_iter=a.max_iter,
-                        output_dt=a.output_dt, window_s=a.progress_s)
+                        output_dt=a.output_dt, window_s=a.progress_s, model=a.model)
     history = "python -m solvers.ocm " + " ".join(sys.argv[1:])
     run(a.models, a.motion, a.out, opt, a.format, a.units, a.scale_pga, a.baseline_order,
         a.duration, comm=comm if comm is not None and comm.Get_size() > 1 else None,

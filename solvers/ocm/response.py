@@ -12,7 +12,7 @@ building    bid                  building id (same order as the model file)
             t_peak               time of roof_drift_max (s)
             height, storeys      building height (m), storeys
             angle, centroid_x/y  building axes and position (rad, m) for plots
-            T1_x, T1_y           first elastic periods of the condensed model (s)
+            T1_x, T1_y           first elastic periods of the model (s)
             failures             record steps whose Newton iterations did not converge even
                                  with 2**max_level sub-steps (accepted, counted)
             floor_start/count    rows of the building's floors in the ``floor`` dimension
@@ -23,6 +23,10 @@ floor       floor_level          1..n (floor i is the top of storey i); floor_z 
             residual             (floor, direction) displacement at the end, CRS axes (m)
             disp                 (floor, direction, time) floor displacement relative to the
                                  ground in CRS axes east/north (m, float32), every ``output_dt``
+member      member_building ...  member-level model only: one row per member of the lumped
+                                 frames (building row, direction, kind, level, line), its
+                                 largest end rotations and shear deformation and the times its
+                                 springs first yielded (the hinge sequence; NaN: never)
 time        time                 s (the record time; decimation: every k-th record step)
 =========== ==================== =========================================================
 
@@ -57,6 +61,22 @@ BUILDING_OUT = {
 }
 
 
+MEMBER_OUT = {
+    "building": ("1", "row of the building (building dimension)"),
+    "direction": ("1", "frame direction: 0 building x, 1 building y"),
+    "kind": ("1", "0 column (lumped column line), 1 beam (lumped bay)"),
+    "level": ("1", "storey (columns) or floor (beams), from 1"),
+    "line": ("1", "column line or bay index along the frame"),
+    "rotation_max_a": ("rad", "largest end spring rotation at end a (bottom / left)"),
+    "rotation_max_b": ("rad", "largest end spring rotation at end b (top / right)"),
+    "shear_deformation_max": ("m", "largest shear spring deformation"),
+    "yield_time_a": ("s", "time the end spring at a first reached its yield rotation (NaN: never)"),
+    "yield_time_b": ("s", "time the end spring at b first reached its yield rotation (NaN: never)"),
+    "shear_ultimate_time": ("s", "time the shear spring first reached its ultimate strength "
+                                 "(NaN: never)"),
+}
+
+
 def write_response(path, out: dict, attrs: dict) -> Path:
     """Write the gathered result ``out`` (keys of the module table) atomically."""
     path = Path(path)
@@ -85,6 +105,12 @@ def write_response(path, out: dict, attrs: dict) -> Path:
     data["disp"] = (("floor", "direction", "time"), out["disp"].astype(np.float32),
                     {"units": "m", "long_name": "floor displacement relative to the ground, "
                      "CRS axes"})
+    if "members" in out:  # member-level model: one row per member of the lumped frames
+        mem = out["members"]
+        for k, (u, ln) in MEMBER_OUT.items():
+            arr = np.asarray(mem[k])
+            arr = arr.astype(np.int32) if arr.dtype.kind in "iu" else arr.astype(np.float64)
+            data[f"member_{k}"] = (("member",), arr, {"units": u, "long_name": ln})
     ds = xr.Dataset(data, coords={"time": ("time", out["time"], {"units": "s"}),
                                   "direction": ("direction", ["east", "north"])},
                     attrs={"title": "OCM seismic response of buildings (tsunamicity)",

@@ -77,12 +77,52 @@ def balance(costs, nranks) -> list[np.ndarray]:
     return [np.array(sorted(p), dtype=np.int64) for p in parts]
 
 
+MEMBERS = ("member-level OCM: per direction the lumped planar frame of the designed skeleton, "
+           "Giberson members with Takeda end and shear springs in series, rigid joint zones, "
+           "column axial springs, gravity first (solvers/ocm/members.py); Newmark average "
+           "acceleration with Newton iterations")
+
+
+def building_cost(sk, model="members") -> float:
+    """Relative cost of one building per record step (the load-balancing weight)."""
+    if model == "storey_chain":
+        return sk.n + 2.0
+    m = len(sk.xs) + len(sk.ys)
+    return sk.n * (2.0 * m - 2.0) + 2.0  # elements of both frames, plus a fixed overhead
+
+
 def _local_results(skeletons, idx, cfg, ae, an, dt, opt, progress):
     if idx.size == 0:
         return {"idx": idx}
+    if opt.model == "members":
+        from solvers.ocm.members import build_member_model, simulate_members
+
+        model = build_member_model([skeletons[i] for i in idx], cfg)
+        res = simulate_members(model, ae, an, dt, opt, progress)
+        out = _storey_outputs(model, res, idx)
+        out["members"] = _member_outputs(model, res)
+        return out
     cond = [condense_building(skeletons[i], cfg) for i in idx]
     model = StoreyModel.from_buildings(cond)
     res = simulate(model, ae, an, dt, opt, progress)
+    return _storey_outputs(model, res, idx)
+
+
+def _member_outputs(model, res) -> dict:
+    """Per member (of the lumped frames): identity, peak spring deformations, hinge times."""
+    nf = model.n_lines.size
+    frame = np.repeat(np.arange(nf), np.diff(model.el_off))
+    fy = res.first_yield
+    return {"building": frame // 2, "direction": frame % 2, "kind": model.el_kind.copy(),
+            "level": model.el_level.copy(), "line": model.el_line.copy(),
+            "rotation_max_a": res.spring_max[:, 0], "rotation_max_b": res.spring_max[:, 1],
+            "shear_deformation_max": res.spring_max[:, 2],
+            "yield_time_a": np.where(fy[:, 0] >= 0, fy[:, 0], np.nan),
+            "yield_time_b": np.where(fy[:, 1] >= 0, fy[:, 1], np.nan),
+            "shear_ultimate_time": np.where(fy[:, 2] >= 0, fy[:, 2], np.nan)}
+
+
+def _storey_outputs(model, res, idx) -> dict:
     so = model.s_off
     nb = idx.size
     out = {"idx": idx, "time": res.time, "wall": res.wall_s,
@@ -121,7 +161,7 @@ def run(models_path, motion_paths, out_path, opt: SolverOptions | None = None, f
     ae, an, dt, mmeta = load_motion(motion_paths, fmt, units, scale_pga, baseline_order, duration,
                                     window_start)
     nb = len(skeletons)
-    costs = [sk.n + 2.0 for sk in skeletons]
+    costs = [building_cost(sk, opt.model) for sk in skeletons]
     parts = balance(costs, size)
     mine = parts[rank]
     nt = ae.size - 1
@@ -129,7 +169,8 @@ def run(models_path, motion_paths, out_path, opt: SolverOptions | None = None, f
         log.info("SRA: %d buildings (%d storeys in all) on %d rank(s); record %s: %d steps of "
                  "%.4g s, PGA east %.3f north %.3f m/s2", nb, sum(sk.n for sk in skeletons), size,
                  mmeta["files"], nt, dt, mmeta["pga_east"], mmeta["pga_north"])
-        log.info("rank loads (storeys + 2): %s", [float(np.sum(np.asarray(costs)[p])) for p in parts])
+        log.info("model: %s; rank loads (relative cost): %s", opt.model,
+                 [float(np.sum(np.asarray(costs)[p])) for p in parts])
     nbl = mine.size
 
     def progress(t_done, t_total, wall):
@@ -163,7 +204,12 @@ def run(models_path, motion_paths, out_path, opt: SolverOptions | None = None, f
     for k in ("storey_drift_max", "storey_drift_max_x", "storey_drift_max_y"):
         out[k] = np.zeros(nf)
     walls = []
+    member_parts = []
     for part in gathered:
+        if "members" in part:
+            mp = dict(part["members"])
+            mp["building"] = part["idx"][mp["building"]]
+            member_parts.append(mp)
         idx = part["idx"]
         if idx.size == 0:
             continue
@@ -191,6 +237,16 @@ def run(models_path, motion_paths, out_path, opt: SolverOptions | None = None, f
     attrs = {"motion": json.dumps(mmeta), "solver_options": options_json(opt),
              "reduction": REDUCTION, "models": str(models_path),
              "history": history, "summary": json.dumps(summary)}
+    if member_parts:
+        mem = {k: np.concatenate([mp[k] for mp in member_parts]) for k in member_parts[0]}
+        order = np.lexsort((mem["line"], mem["level"], mem["kind"], mem["direction"],
+                            mem["building"]))
+        out["members"] = {k: v[order] for k, v in mem.items()}
+        yielded = np.isfinite(out["members"]["yield_time_a"]) | np.isfinite(
+            out["members"]["yield_time_b"])
+        summary["hinged_members"] = int(yielded.sum())
+        attrs["summary"] = json.dumps(summary)
+    attrs["reduction"] = MEMBERS if opt.model == "members" else REDUCTION
     write_response(out_path, out, attrs)
     log.info("SRA done: %d building-steps in %.1f s (kernel %.1f s, %.3g building-steps/s); max "
              "drift angle %.4g rad; %d unconverged record steps; wrote %s", bsteps, wall,

@@ -161,6 +161,7 @@ class SolverOptions:
     max_iter: int = 20
     output_dt: float = 0.1       # s, interval of the stored floor displacement histories
     window_s: float = 10.0       # s of record per kernel call (progress reports in between)
+    model: str = "members"       # "members" (solvers.ocm.members) or "storey_chain" (condensed)
 
     def validate(self):
         if not 0 <= self.damping_ratio < 1:
@@ -171,6 +172,8 @@ class SolverOptions:
             raise ValueError("substeps >= 1, max_level >= 0, max_iter >= 1 and tol > 0 required")
         if self.output_dt <= 0:
             raise ValueError("output_dt must be > 0 (s)")
+        if self.model not in ("members", "storey_chain"):
+            raise ValueError(f"model {self.model!r} must be 'members' or 'storey_chain'")
 
 
 def damping_coefficients(model: StoreyModel, opt: SolverOptions):

@@ -75,7 +75,7 @@ def sra_options(gm, solver):
                       ("duration", "--duration"), ("window_start", "--window-start")):
         if gm.get(key) is not None:
             opts.append(f"{flag} {gm[key]}")
-    opts += [f"--damping-ratio {solver['damping_ratio']}", f"--damping {solver['damping']}",
+    opts += [f"--model {solver['model']}", f"--damping-ratio {solver['damping_ratio']}", f"--damping {solver['damping']}",
              f"--substeps {solver['substeps']}", f"--max-level {solver['max_level']}",
              f"--tol {solver['tol']}", f"--max-iter {solver['max_iter']}",
              f"--output-dt {solver['output_dt']}", f"--progress-s {solver['progress_s']}"]

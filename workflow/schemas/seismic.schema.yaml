@@ -92,6 +92,7 @@ properties:
         default: {}
         description: "time integration of python -m solvers.ocm run"
         properties:
+          model: {enum: [members, storey_chain], default: members, description: "members: the designed frame member by member (lumped planar frames, Takeda end and shear springs; solvers/ocm/members.py); storey_chain: condensed to one flexural + shear spring per storey (solvers/ocm/condense.py), several times faster"}
           damping_ratio: {type: number, minimum: 0, maximum: 0.5, default: 0.03, description: "viscous damping ratio at the first mode (1)"}
           damping: {enum: [stiffness, rayleigh], default: stiffness, description: "initial-stiffness proportional, or Rayleigh on modes 1 and 2"}
           p_delta: {type: boolean, default: true, description: "include the P-Delta effect of the gravity load"}

@@ -19,6 +19,7 @@ command line (design -> model file -> condensation -> kernel -> response file); 
 process with NUMBA_NUM_THREADS threads.
 
     nice -n 10 python benchmarks/bench_ocm.py [--case generated|city|both] [--buildings 1000]
+        [--model members|storey_chain]
 """
 
 import argparse
@@ -99,16 +100,17 @@ def bench(name, make, motion, args, tmp):
         env = dict(os.environ, NUMBA_NUM_THREADS="1")
         cmd = ["mpiexec", "-n", str(args.mpi), sys.executable, "-m", "mpi4py", "-m", "solvers.ocm",
                "run", str(models), "--motion", *motion, "--out", str(out), "--output-dt",
-               str(args.output_dt), "--progress-s", "60"]
+               str(args.output_dt), "--progress-s", "60", "--model", args.model]
         subprocess.run(cmd, check=True, cwd=ROOT, env=env)
         import xarray as xr
         with xr.open_dataset(out) as ds:
             summary = json.loads(ds.attrs["summary"])
     else:
-        summary = run(models, motion, out, SolverOptions(output_dt=args.output_dt, window_s=60.0))
+        summary = run(models, motion, out, SolverOptions(output_dt=args.output_dt, window_s=60.0,
+                                                         model=args.model))
     wall = time.perf_counter() - t1
     n = np.array([s.n for s in sks])
-    res = {"case": name, "buildings": len(sks), "storeys_total": int(n.sum()),
+    res = {"case": name, "model": args.model, "buildings": len(sks), "storeys_total": int(n.sum()),
            "record_steps": summary["record_steps"], "building_steps": summary["building_steps"],
            "design_s": round(t_design, 2), "sra_wall_s": round(wall, 2),
            "kernel_s": round(summary["kernel_wall_s"], 2),
@@ -129,6 +131,8 @@ def main():
     ap.add_argument("--pga", type=float, default=6.0)
     ap.add_argument("--output-dt", type=float, default=1.0)
     ap.add_argument("--mpi", type=int, default=0)
+    ap.add_argument("--model", default="members", choices=["members", "storey_chain"],
+                    help="the SRA model (seismic.solver.model)")
     ap.add_argument("--layer", default=None, help="CCD building layer of the city case (default: "
                     "results/merewether/ccd/buildings_intact.shp)")
     args = ap.parse_args()

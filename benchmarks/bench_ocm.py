@@ -133,9 +133,18 @@ def main():
     ap.add_argument("--mpi", type=int, default=0)
     ap.add_argument("--model", default="members", choices=["members", "storey_chain"],
                     help="the SRA model (seismic.solver.model)")
+    ap.add_argument("--opensees", action="store_true",
+                    help="instead: the member model beside the same frames in OpenSeesPy "
+                         "(benchmarks/verify_members_opensees.py)")
     ap.add_argument("--layer", default=None, help="CCD building layer of the city case (default: "
                     "results/merewether/ccd/buildings_intact.shp)")
     args = ap.parse_args()
+    if args.opensees:
+        sys.path.insert(0, str(ROOT / "benchmarks"))
+        import verify_members_opensees
+
+        verify_members_opensees.main()
+        return
     with tempfile.TemporaryDirectory() as tmp:
         motion = record(args.duration, args.pga, tmp)
         if args.case in ("city", "both"):

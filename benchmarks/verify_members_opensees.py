@@ -8,11 +8,10 @@ strongest seconds. Nonlinear: near-bilinear end springs (crack at 0.99 M_y with 
 where OpenSees' Hysteretic and Takeda unload alike), 8 m/s^2, 5 strongest seconds. Two Newmark
 sub-steps per 0.01 s record step, no P-Delta, 3 % stiffness-proportional damping.
 
-    NUMBA_NUM_THREADS=1 python benchmarks/verify_members_opensees.py
+    NUMBA_NUM_THREADS=1 python benchmarks/verify_members_opensees.py [portal] [five_storey]
 """
 
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -26,27 +25,29 @@ import test_ocm_opensees as T  # noqa: E402
 from solvers.ocm import members as mm  # noqa: E402
 
 
-def main():
+def main(cases=None):
     ops = T._opensees()
+    cases = cases or ["portal", "five_storey"]
     for case, springs, pga, dur in (("portal", T._linear_springs, 1.0, 3.0),
                                     ("portal", T._near_bilinear, 8.0, 5.0),
                                     ("five_storey", T._linear_springs, 1.0, 3.0),
                                     ("five_storey", T._near_bilinear, 8.0, 5.0)):
+        if case not in cases:
+            continue
         sk, cfg = T._frames(case)
         model = springs(mm.build_member_model([sk], cfg))
         mm.simulate_members(model, np.zeros(3), None, 0.01)  # compile outside the timing
-        t = time.perf_counter()
         ours, Tp, hist, peak, ux, roof = T._compare_frame(ops, sk, cfg, model, pga, dur)
-        both = time.perf_counter() - t
+        t_ops = T._compare_frame.opensees_transient_s  # the time history only, as ours
         n = sk.n
         print(f"{case:11s} {springs.__name__[1:]:14s} T ours {np.round(ours.periods[0, 0, :min(3, n)], 6)}"
               f" OpenSees {np.round(Tp, 6)} max rel {np.max(np.abs(ours.periods[0, 0, :Tp.size] / Tp - 1)):.1e}"
               f" | roof peak ours {roof:.6f} OpenSees {peak[-1]:.6f} ({roof / peak[-1] - 1:+.2%})"
               f" | history max diff / peak {np.abs(ux[-1] - hist[-1]).max() / peak[-1]:.2e}"
               f" | hinges {(ours.first_yield[:, :2] >= 0).sum()}"
-              f" | wall ours {ours.wall_s:.2f} s, OpenSees {both - ours.wall_s:.1f} s"
-              f" ({(both - ours.wall_s) / ours.wall_s:.0f}x)")
+              f" | time history ours {ours.wall_s:.2f} s, OpenSees {t_ops:.1f} s"
+              f" ({t_ops / ours.wall_s:.0f}x)")
 
 
 if __name__ == "__main__":
-    main()
+    main(sys.argv[1:])

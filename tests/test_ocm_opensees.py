@@ -22,6 +22,7 @@ could install them) makes that a failure.
 
 import math
 import os
+import time
 from pathlib import Path
 
 import numpy as np
@@ -167,7 +168,9 @@ def _compare_frame(ops, sk, cfg, model, pga, duration, nsub=2):
     T = frame.periods(3)
     ct = math.cos(sk.angle)
     w1 = 2 * math.pi / ours.periods[0, 0, 0]
+    t0 = time.perf_counter()
     hist, peak = frame.transient(ct * ae, dt, nsub, 0.0, 2 * 0.03 / w1)
+    _compare_frame.opensees_transient_s = time.perf_counter() - t0  # for the benchmark script
     ops.wipe()
     ux = (ct * ours.disp[:, 0] + math.sin(sk.angle) * ours.disp[:, 1]).astype(float)
     roof_ours = ours.roof_dir_max[0, 0] * sk.height

@@ -297,20 +297,9 @@ def run_window(k0, k1, ag_e, ag_n, dt_rec, nsub, max_level, tol, max_iter, dec,
                 counts[b, MAXLEVEL] = lmax
             # response measures at every solver step of the record step (a direction stepped with
             # fewer sub-steps than the other is interpolated linearly at the finer one's times)
-            mm = m_used[0] if m_used[0] > m_used[1] else m_used[1]
-            for jj in range(mm):
-                for d in range(2):
-                    md = m_used[d]
-                    pos = (jj + 1.0) * md / mm  # in sub-steps of direction d
-                    il = int(pos)
-                    w = pos - il
-                    for i in range(n):
-                        lo_v = ustart[d, i] if il == 0 else traj[d, i, il - 1]
-                        if w > 0.0:
-                            lo_v += w * (traj[d, i, il] - lo_v)
-                        uxy[d, i] = lo_v
-                _update_measures(b, n, so, height, htot, ct, st, uxy, (k + (jj + 1.0) / mm) * dt_rec,
-                                 drift_max, drift_dir_max, roof_max, roof_dir_max, t_peak, u_peak)
+            measures_over_substeps(b, n, so, k, dt_rec, m_used, ustart, traj, uxy, height, htot,
+                                   ct, st, drift_max, drift_dir_max, roof_max, roof_dir_max,
+                                   t_peak, u_peak)
             if (k + 1) % dec == 0:
                 io = (k + 1) // dec
                 if io < hist.shape[2]:
@@ -318,6 +307,29 @@ def run_window(k0, k1, ag_e, ag_n, dt_rec, nsub, max_level, tol, max_iter, dec,
                         j = so + i
                         hist[j, 0, io] = ct * u[j, 0] - st * u[j, 1]
                         hist[j, 1, io] = st * u[j, 0] + ct * u[j, 1]
+
+
+@njit(cache=True)
+def measures_over_substeps(b, n, so, k, dt_rec, m_used, ustart, traj, uxy, height, htot, ct, st,
+                           drift_max, drift_dir_max, roof_max, roof_dir_max, t_peak, u_peak):
+    """Drift maxima at every solver step of record step ``k``: ``traj`` (2, n, m) floor
+    displacements of each direction after each of its ``m_used[d]`` sub-steps, ``ustart`` (2, n)
+    at the step's start; a direction stepped with fewer sub-steps than the other is interpolated
+    linearly at the finer one's times. Leaves the end-of-step displacements in ``uxy``."""
+    mm = m_used[0] if m_used[0] > m_used[1] else m_used[1]
+    for jj in range(mm):
+        for d in range(2):
+            md = m_used[d]
+            pos = (jj + 1.0) * md / mm  # in sub-steps of direction d
+            il = int(pos)
+            w = pos - il
+            for i in range(n):
+                lo_v = ustart[d, i] if il == 0 else traj[d, i, il - 1]
+                if w > 0.0:
+                    lo_v += w * (traj[d, i, il] - lo_v)
+                uxy[d, i] = lo_v
+        _update_measures(b, n, so, height, htot, ct, st, uxy, (k + (jj + 1.0) / mm) * dt_rec,
+                         drift_max, drift_dir_max, roof_max, roof_dir_max, t_peak, u_peak)
 
 
 @njit(cache=True)

@@ -54,7 +54,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 
-from solvers.ocm.kernel import _update_measures
+from solvers.ocm.kernel import measures_over_substeps
 from solvers.ocm.takeda import KT, NPARAM, NSTATE, init_state, takeda_params, walk
 
 G = 9.80665
@@ -748,21 +748,9 @@ def run_members(k0, k1, ag_e, ag_n, dt_rec, nsub, max_level, tol, max_iter, dec,
             counts[b, 1] += mmax
             if lmax > counts[b, 2]:
                 counts[b, 2] = lmax
-            mm = m_used[0] if m_used[0] > m_used[1] else m_used[1]
-            for jj in range(mm):
-                for d in range(2):
-                    md_ = m_used[d]
-                    pos = (jj + 1.0) * md_ / mm
-                    il = int(pos)
-                    wgt = pos - il
-                    for i in range(n):
-                        lo_v = ustart[d, i] if il == 0 else traj[d, i, il - 1]
-                        if wgt > 0.0:
-                            lo_v += wgt * (traj[d, i, il] - lo_v)
-                        uxy[d, i] = lo_v
-                _update_measures(b, n, so, height, htot, ct, stt, uxy,
-                                 (k + (jj + 1.0) / mm) * dt_rec, drift_max, drift_dir_max,
-                                 roof_max, roof_dir_max, t_peak, u_peak)
+            measures_over_substeps(b, n, so, k, dt_rec, m_used, ustart, traj, uxy, height, htot,
+                                   ct, stt, drift_max, drift_dir_max, roof_max, roof_dir_max,
+                                   t_peak, u_peak)
             if (k + 1) % dec == 0:
                 io = (k + 1) // dec
                 if io < hist.shape[2]:
@@ -856,17 +844,9 @@ def simulate_members(model: MemberModel, ag_east, ag_north, dt, opt=None,
 
     import numba
 
-    from solvers.ocm.storey import SolverOptions
+    from solvers.ocm.storey import prepare_run
 
-    opt = opt or SolverOptions()
-    opt.validate()
-    ag_e = np.ascontiguousarray(ag_east, dtype=np.float64)
-    ag_n = np.ascontiguousarray(np.zeros_like(ag_e) if ag_north is None else ag_north, np.float64)
-    if ag_e.shape != ag_n.shape or ag_e.ndim != 1 or ag_e.size < 2:
-        raise ValueError("ground motion: east and north components need the same length >= 2")
-    nt = ag_e.size - 1
-    dec = max(1, int(round(opt.output_dt / dt)))
-    nout = nt // dec + 1
+    opt, ag_e, ag_n, nt, dec, nout = prepare_run(ag_east, ag_north, dt, opt)
     nb, nj, ne = model.nb, model.mass.size, model.el_kind.size
     st, y, U, pd, K0s, lat_k, gres = frame_initial_state(model, opt.p_delta)
     nf = 2 * nb

@@ -223,12 +223,9 @@ class Response:
     wall_s: float = 0.0
 
 
-def simulate(model: StoreyModel, ag_east, ag_north, dt, opt: SolverOptions | None = None,
-             progress=None) -> Response:
-    """Time history of every building of ``model`` under the ground motion (m/s^2, step ``dt``).
-
-    ``progress(t_done, t_total, wall_s)`` is called after each window of ``opt.window_s``.
-    """
+def prepare_run(ag_east, ag_north, dt, opt):
+    """Validated options and ground motion of a run (shared by both SRA models): returns
+    ``(opt, ag_east, ag_north, record steps, history decimation, history length)``."""
     opt = opt or SolverOptions()
     opt.validate()
     ag_e = np.ascontiguousarray(ag_east, dtype=np.float64)
@@ -237,7 +234,16 @@ def simulate(model: StoreyModel, ag_east, ag_north, dt, opt: SolverOptions | Non
         raise ValueError("ground motion: east and north components need the same length >= 2")
     nt = ag_e.size - 1
     dec = max(1, int(round(opt.output_dt / dt)))
-    nout = nt // dec + 1
+    return opt, ag_e, ag_n, nt, dec, nt // dec + 1
+
+
+def simulate(model: StoreyModel, ag_east, ag_north, dt, opt: SolverOptions | None = None,
+             progress=None) -> Response:
+    """Time history of every building of ``model`` under the ground motion (m/s^2, step ``dt``).
+
+    ``progress(t_done, t_total, wall_s)`` is called after each window of ``opt.window_s``.
+    """
+    opt, ag_e, ag_n, nt, dec, nout = prepare_run(ag_east, ag_north, dt, opt)
     nj = model.mass.size
     nb = model.nb
     cm, ck, periods = damping_coefficients(model, opt)

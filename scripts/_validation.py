@@ -20,7 +20,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 DATA = ROOT / "tests" / "data" / "sph_validation"
 SCHEMES = {"default": [], "study": ["--density-diffusion", "none", "--alpha", "0", "--xsph-eps", "0.5"]}
-BOUNDARIES = ("dbc", "mdbc")
+BOUNDARIES = ("dbc", "mdbc", "adami")
 VARIANTS = {"default": SCHEMES["default"], "study": SCHEMES["study"]}
 VARIANTS.update({f"{s}-{b}": [*args, "--boundary", b] for s, args in SCHEMES.items()
                  for b in BOUNDARIES})

@@ -20,15 +20,16 @@ def _sim(arrays, attrs, **params):
     return sim
 
 
-def test_wall_sensors_and_wall_force_in_a_tank_at_rest(tmp_path):
-    """Still water H = 0.1 m deep, dx = H/10, 1 s of settling with the defaults (mDBC): sensors on
+@pytest.mark.parametrize("boundary", ["mdbc", "adami"])
+def test_wall_sensors_and_wall_force_in_a_tank_at_rest(tmp_path, boundary):
+    """Still water H = 0.1 m deep, dx = H/10, 1 s of settling (mDBC and Adami walls): sensors on
     the side wall read rho g (H - z) within 2 % (below the top 3 layers, where the pressure is
     within 30 % of zero and the free surface's kernel truncation dominates), the force on each side
     wall is rho g H^2 / 2 per unit width within 2 % and acts at H/3 above the floor (its moment
     about the wall's base), the floor carries the weight of the water within 2 %."""
     H, W, dx = 0.1, 0.1, 0.01
     arrays, attrs = cases.hydrostatic_tank_2d(width=W, depth=H, dx=dx)
-    sim = _sim(arrays, attrs)
+    sim = _sim(arrays, attrs, boundary=boundary)
     while sim.t < 1.0:
         sim.step()
     csv = tmp_path / "p.csv"
@@ -76,3 +77,37 @@ def test_load_integration_against_a_hand_computed_pressure_field():
     assert east["Fx"] == pytest.approx(RHO * G * H ** 2 / 2 * 0.1, rel=0.02)
     assert b["p_max"] == pytest.approx(RHO * G * (H - 0.5 * dx), rel=0.02)   # its lowest faces
     assert b["wetted_area"] == pytest.approx(roof + 2 * (0.06 + 0.04) * h, rel=1e-9)
+
+
+def test_adami_wall_pressure_is_eq_27_of_the_fluid_around_each_wall_particle():
+    """Adami et al. (2012) eq. 27 for walls at rest, recomputed by brute force in NumPy over a
+    perturbed tank: every boundary particle's pressure (from the density the solver set) equals
+    (sum_f p_f W_wf + rho_f g.(x_w - x_f) W_wf) / sum_f W_wf to 1e-9 relative, or 0 (rho0, the
+    floor) where that is negative or no fluid is within 2h."""
+    from solvers.sph.physics import cubic_w
+
+    arrays, attrs = cases.hydrostatic_tank_2d(width=0.1, depth=0.1, dx=0.01)
+    rng = np.random.default_rng(3)
+    fl = arrays["kind"] == 0
+    arrays["rho"] = np.where(fl, RHO * (1 + 0.01 * rng.standard_normal(fl.size)), RHO)
+    arrays["x"] = np.where(fl, arrays["x"] + 1e-3 * rng.standard_normal(fl.size), arrays["x"])
+    sim = _sim(arrays, attrs, boundary="adami")
+    sim._sort()
+    sim._set_boundary()
+    s = sim.state
+    p = sim.pressure()
+    f = np.flatnonzero(s.kind == 0)
+    checked = 0
+    for i in np.flatnonzero(s.kind != 0):
+        d = np.column_stack([s.x[i] - s.x[f], s.y[i] - s.y[f], s.z[i] - s.z[f]])
+        q = np.sqrt((d ** 2).sum(1)) / sim.h
+        near = q < 2.0
+        if not near.any():
+            assert p[i] == pytest.approx(0.0, abs=1e-9)
+            continue
+        w = np.array([cubic_w(v) for v in q[near]])
+        head = s.rho[f][near] * (d[near] @ np.asarray(sim.gravity, float))
+        want = max(((p[f][near] + head) * w).sum() / w.sum(), 0.0)
+        assert p[i] == pytest.approx(want, rel=1e-9, abs=1e-6), i
+        checked += near.any()
+    assert checked > 20

@@ -68,21 +68,31 @@ def test_bad_dem_fails_the_rule_and_leaves_no_partial_output(root, tmp_path):
 
 def test_slurm_profile_plans_solver_rules_under_srun(root, tmp_path):
     """The SLURM profile parses with snakemake-executor-plugin-slurm and turns the solver rules into
-    MPI jobs: `srun -n 64` for the SPH runs and `srun -n 24` for the SRA, one thread per rank, with
-    the account/partition placeholders the README tells the user to set (dry run, no cluster)."""
+    MPI jobs launched with `srun --mpi=pmi2` (the mpich wheel's PMI) with the ranks the scenario
+    config asks for (tiny: 2 and 2; a cluster scenario: 64 and 24), one thread per rank, passing
+    `--ranks` for the world-size check, with the account/partition placeholders the README tells
+    the user to set (dry run; tests/test_workflow_tiny.py runs it on a real SLURM cluster)."""
     import pytest
 
     pytest.importorskip("snakemake_executor_plugin_slurm")
-    res = snakemake(root, "--profile", str(root / "profiles" / "slurm"), "-n", "-p",
-                    "--directory", str(root), "--configfile", str(root / "config/scenarios/tiny.yaml"),
-                    "--config", f"results_dir={tmp_path}")
-    assert res.returncode == 0, res.stderr[-3000:] + res.stdout[-3000:]
-    shells = [ln for ln in res.stdout.splitlines() if ln.startswith("Shell command:")]
-    sph = [ln for ln in shells if "-m solvers.sph run" in ln]
-    sra = [ln for ln in shells if "-m solvers.ocm" in ln]
-    assert len(sph) == 2 and all("NUMBA_NUM_THREADS=1 srun -n 64 python -m mpi4py" in ln for ln in sph)
-    assert len(sra) == 1 and "srun -n 24 python -m mpi4py" in sra[0]
-    assert "slurm_account=CHANGE_ME" in res.stdout
+    big = tmp_path / "cluster.yaml"
+    big.write_text("mpi: {sph_tasks: 64, ocm_tasks: 24}\n")
+    for extra, n_sph, n_sra in (([], 2, 2), ([str(big)], 64, 24)):
+        res = snakemake(root, "--profile", str(root / "profiles" / "slurm"), "-n", "-p",
+                        "--directory", str(root), "--configfile",
+                        str(root / "config/scenarios/tiny.yaml"), *extra,
+                        "--config", f"results_dir={tmp_path}")
+        assert res.returncode == 0, res.stderr[-3000:] + res.stdout[-3000:]
+        shells = [ln for ln in res.stdout.splitlines() if ln.startswith("Shell command:")]
+        sph = [ln for ln in shells if "-m solvers.sph run" in ln]
+        sra = [ln for ln in shells if "-m solvers.ocm" in ln]
+        assert len(sph) == 2 and all(
+            f"NUMBA_NUM_THREADS=1 srun --mpi=pmi2 -n {n_sph} python -m mpi4py" in ln
+            and f"--ranks {n_sph}" in ln for ln in sph), sph
+        assert len(sra) == 1 and f"srun --mpi=pmi2 -n {n_sra} python -m mpi4py" in sra[0]
+        assert f"--ranks {n_sra}" in sra[0]
+        assert "slurm_account=CHANGE_ME" in res.stdout
+        assert f"tasks={n_sph}" in res.stdout and "cpus_per_task=1" in res.stdout
 
 
 def test_the_default_profile_is_loaded_and_reruns_incomplete_jobs(root, tmp_path):

@@ -9,5 +9,7 @@ tsunami:
 sph:
   end_time: 50.0
   frame_interval: 1.0
+# the cluster job sizes (the SLURM --ntasks of run_sph and run_sra under profiles/slurm)
 mpi:
-  sph_tasks: 16
+  sph_tasks: 64
+  ocm_tasks: 24

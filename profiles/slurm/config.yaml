@@ -3,14 +3,28 @@
 #
 #   snakemake --profile profiles/slurm --configfile config/scenarios/<city>.yaml
 #
-# Solver rules are MPI jobs: the plugin reads `resources: mpi, tasks` and launches them with srun.
-# Edit the account and partition for your site; runtime is in minutes, memory per CPU in MB.
+# What you set (README, "Running on a cluster"):
+# * slurm_account and slurm_partition below (or on the command line:
+#   --default-resources slurm_account=ACC slurm_partition=PART; --slurm-no-account where the site
+#   has no accounts);
+# * the ranks of the solver jobs in the scenario config, not here: mpi.sph_tasks, mpi.ocm_tasks, and
+#   the threads of each rank, sph.threads, seismic.solver.threads (the rules pass them to sbatch as
+#   tasks and cpus_per_task);
+# * how the MPI ranks are started: `mpi` below. The mpich wheel that `pip install` brings speaks
+#   PMI-2, so srun must be told `--mpi=pmi2` (a site default of MpiDefault=none or pmix starts
+#   unconnected copies; the solvers stop with an error if that happens). With an mpi4py built
+#   against the site's MPI, put the launcher that MPI wants, e.g. "srun --mpi=pmix".
+# * the job-status command: `sacct` needs SLURM accounting; on a cluster without it (sacct says
+#   "Slurm accounting storage is disabled") keep `slurm-status-command: squeue` below (set
+#   MinJobAge >= 300 s in slurm.conf there so that squeue still lists finished jobs).
+# Runtime is in minutes, memory per CPU in MB.
 executor: slurm
 jobs: 50
 latency-wait: 60
 printshellcmds: true
 show-failed-logs: true
 rerun-incomplete: true
+slurm-status-command: squeue
 default-resources:
   slurm_account: "CHANGE_ME"
   slurm_partition: "CHANGE_ME"
@@ -18,16 +32,14 @@ default-resources:
   mem_mb_per_cpu: 2000
 set-resources:
   run_sph:
-    mpi: "srun"
-    tasks: 64
-    cpus_per_task: 1
+    mpi: "srun --mpi=pmi2"
     runtime: 3600
     mem_mb_per_cpu: 4000
   run_sra:
-    mpi: "srun"
-    tasks: 24
-    cpus_per_task: 1
+    mpi: "srun --mpi=pmi2"
     runtime: 120
+# The MPI jobs' cores come from tasks x cpus_per_task (the rules' resources): one Snakemake thread
+# so that the plugin does not also read the rules' `threads` as CPUs per task.
 set-threads:
   run_sph: 1
   run_sra: 1

@@ -24,6 +24,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--motion", nargs="+", required=True, metavar="FILE",
                    help="ground motion: EAST [NORTH] component files")
     r.add_argument("--out", required=True, help="response netCDF file (solvers/ocm/response.py)")
+    r.add_argument("--ranks", type=int, default=None,
+                   help="MPI ranks this run was launched with: stop if the MPI world differs "
+                        "(the workflow passes it; srun/mpiexec task counts are checked anyway)")
     r.add_argument("--format", default="auto", choices=["auto", "knet", "at2", "two_column"])
     r.add_argument("--units", default="auto", help="units of two-column files: g | gal | m/s2")
     r.add_argument("--scale-pga", type=float, default=None,
@@ -125,6 +128,10 @@ def main(argv=None) -> int:
     lg = setup_logging(getattr(a, "log", None), rank)
     try:
         if a.command == "run":
+            from ..mpi_launch import check_world_size
+
+            check_world_size(comm.Get_size() if comm is not None else 1, a.ranks,
+                             "python -m solvers.ocm run")
             return cmd_run(a, comm)
         if a.command == "info":
             return cmd_info(a)

@@ -87,6 +87,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--progress-seconds", type=float, default=5.0,
                    help="wall seconds between progress lines")
     r.add_argument("--quiet", action="store_true", help="log to the file only")
+    r.add_argument("--ranks", type=int, default=None,
+                   help="MPI ranks this run was launched with: stop if the MPI world differs "
+                        "(the workflow passes it; srun/mpiexec task counts are checked anyway)")
     r.add_argument("--rebalance-threshold", type=float, default=1.1,
                    help="MPI: rebuild the k-d decomposition when the fluid count max/mean over "
                         "ranks exceeds this (default 1.1)")
@@ -162,6 +165,15 @@ def prepare_out(out: Path) -> None:
                          "writable folder") from None
 
 
+def _world_size() -> int:
+    """Ranks of MPI_COMM_WORLD when mpi4py is loaded (``python -m mpi4py -m solvers.sph``), else 1."""
+    if "mpi4py" not in sys.modules and "mpi4py.MPI" not in sys.modules:
+        return 1
+    from mpi4py import MPI  # noqa: PLC0415
+
+    return MPI.COMM_WORLD.Get_size()
+
+
 def cmd_run(a) -> int:
     from .boundaries import WallTable
     from .domain import default_domain
@@ -171,6 +183,9 @@ def cmd_run(a) -> int:
     from .solver import Simulation
     from .state import ParticleState
 
+    from ..mpi_launch import check_world_size
+
+    check_world_size(_world_size(), a.ranks, "python -m solvers.sph")
     out = Path(a.out)
     prepare_out(out)
     domain = default_domain(rebalance_threshold=a.rebalance_threshold,
@@ -241,7 +256,8 @@ def main(argv=None) -> int:
             return cmd_run(a)
     except (SPHError, ValueError) as exc:
         lg = logging.getLogger("solvers.sph")
-        lg.error("%s", exc)
+        if lg.handlers:
+            lg.error("%s", exc)
         if not lg.handlers or getattr(a, "quiet", False):
             print(f"error: {exc}", file=sys.stderr)
         return 2

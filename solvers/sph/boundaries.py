@@ -23,7 +23,16 @@
           gives rho0. Boundary velocities stay zero; the boundary density is set once per step
           (at t^n, as DualSPHysics does by default) and is not integrated.
 
-Both keep ``boundary_rho_floor`` (boundary densities >= rho0, no suction) as an option.
+``adami`` the generalised wall boundary condition of Adami, Hu & Adams (2012, J. Comput. Phys. 231,
+          7057-7075; PySPH's and SPHinXsys' wall): every boundary particle takes the Shepard
+          average of the pressure of the fluid within 2h of *itself* plus the hydrostatic head
+          between each of them and it (eq. 27, walls at rest), and the density of that pressure
+          by the inverse Tait equation (:func:`adami_densities`). It needs no ghost point and no
+          wall geometry, and it answers at once to a fluid particle that arrives alone: the wall
+          particle next to it takes its pressure, where mDBC's ghost (kernel sum < 0.1) would
+          give rho0 and let it come closer. Boundary velocities stay zero (as for mdbc).
+
+All three keep ``boundary_rho_floor`` (boundary densities >= rho0, no suction) as an option.
 
 The wall geometry of every boundary particle (and its face area and body, for the loads) is kept in
 a :class:`WallTable` indexed through the particle id: boundary particles never move or leave, so the
@@ -214,3 +223,63 @@ def mdbc_densities(x, y, z, rho, mass, kind, halo, pid, slot, wall, cell_start, 
                 rb = P.tait_density(pb, C.rho0, C.b_coef, C.gamma)
             rho[i] = max(rb, rho_min)
     return int(fallback.sum())
+
+
+@njit(cache=True, parallel=True, fastmath=FASTMATH)
+def adami_densities(x, y, z, rho, mass, kind, halo, cell_start, fluid_before,
+                    near_fluid, ncx, ncy, ncz, ox, oy, oz, inv_cs, reach, C, rho_min):
+    """Set the density of every own boundary particle from the generalised wall condition of
+    Adami, Hu & Adams (2012, J. Comput. Phys. 231, 7057-7075, eq. 27) for a wall at rest::
+
+        p_w = (sum_f p_f W_wf + rho_f g . (x_w - x_f) W_wf) / sum_f W_wf
+
+    (the Shepard average of the fluid pressure around the boundary particle itself, plus the
+    hydrostatic head between each fluid neighbour and the wall particle), then ``rho_w`` from the
+    inverse Tait equation, not below ``rho_min``. A boundary particle with no fluid within 2h gets
+    ``max(rho0, rho_min)``. Returns the number of boundary particles that had no fluid neighbour
+    (diagnostics, like :func:`mdbc_densities`' fall-backs)."""
+    n = x.shape[0]
+    nblocks = (n + BLOCK - 1) // BLOCK
+    inv_h = C.inv_h
+    empty = np.zeros(nblocks, np.int64)
+    for b in prange(nblocks):
+        for i in range(b * BLOCK, min(n, (b + 1) * BLOCK)):
+            if halo[i] != 0 or kind[i] == FLUID:
+                continue
+            xi = x[i]
+            yi = y[i]
+            zi = z[i]
+            ix = min(max(int(math.floor((xi - ox) * inv_cs)), 0), ncx - 1)
+            iy = min(max(int(math.floor((yi - oy) * inv_cs)), 0), ncy - 1)
+            iz = min(max(int(math.floor((zi - oz) * inv_cs)), 0), ncz - 1)
+            if near_fluid[(iz * ncy + iy) * ncx + ix] == 0:
+                rho[i] = max(C.rho0, rho_min)
+                continue
+            sw = 0.0
+            spw = 0.0
+            x_lo = max(ix - reach, 0)
+            x_hi = min(ix + reach, ncx - 1)
+            for kz in range(max(iz - reach, 0), min(iz + reach, ncz - 1) + 1):
+                for ky in range(max(iy - reach, 0), min(iy + reach, ncy - 1) + 1):
+                    base = (kz * ncy + ky) * ncx
+                    if fluid_before[base + x_hi + 1] == fluid_before[base + x_lo]:
+                        continue
+                    for j in range(cell_start[base + x_lo], cell_start[base + x_hi + 1]):
+                        if kind[j] != FLUID:
+                            continue
+                        dx = xi - x[j]
+                        dy = yi - y[j]
+                        dz = zi - z[j]
+                        q2 = (dx * dx + dy * dy + dz * dz) * inv_h * inv_h
+                        if q2 >= 4.0:
+                            continue
+                        w = P.cubic_w(math.sqrt(q2))
+                        pj = P.tait_pressure(rho[j], C.inv_rho0, C.b_coef, C.gamma)
+                        sw += w
+                        spw += (pj + rho[j] * (C.gx * dx + C.gy * dy + C.gz * dz)) * w
+            if sw <= 0.0:
+                empty[b] += 1
+                rho[i] = max(C.rho0, rho_min)
+                continue
+            rho[i] = max(P.tait_density(spw / sw, C.rho0, C.b_coef, C.gamma), rho_min)
+    return int(empty.sum())

@@ -40,7 +40,7 @@ import math
 from dataclasses import dataclass
 
 DENSITY_DIFFUSION = {"none": 0, "molteni": 1, "fourtakas": 2}
-BOUNDARY_METHODS = {"dbc": 0, "mdbc": 1}                 # solvers.sph.boundaries
+BOUNDARY_METHODS = {"dbc": 0, "mdbc": 1, "adami": 2}                 # solvers.sph.boundaries
 MDBC_EXTRAPOLATION = {"gradient": 0, "hydrostatic": 1}
 
 

@@ -78,7 +78,7 @@ class Simulation:
         self.dd_mode = DENSITY_DIFFUSION[p.density_diffusion]
         self.rho_floor_b = self.rho0 if p.boundary_rho_floor else 0.0
         self.boundary_mode = BOUNDARY_METHODS[p.boundary]
-        if (self.boundary_mode != BOUNDARY_METHODS["dbc"] and walls is None
+        if (self.boundary_mode == BOUNDARY_METHODS["mdbc"] and walls is None
                 and np.any(state.kind != K.FLUID)):
             raise ValueError(f"{source}: --boundary {p.boundary} needs the wall geometry of every "
                              "boundary particle (variables wall_x/y/z, area_x/y/z, building_id of "
@@ -251,13 +251,22 @@ class Simulation:
 
     # ------------------------------------------------------------------ rates
     def _set_boundary(self) -> None:
-        """The wall treatment's boundary densities at t^n (mdbc; dbc integrates continuity), then
-        the halo copies refreshed so that every rank sees them."""
-        if self.boundary_mode != BOUNDARY_METHODS["mdbc"] or self.walls is None:
+        """The wall treatment's boundary densities at t^n (mdbc, adami; dbc integrates continuity),
+        then the halo copies refreshed so that every rank sees them."""
+        if self.boundary_mode == BOUNDARY_METHODS["dbc"]:
             return
         s, w = self.state, self.walls
         ncx, ncy, ncz = self.grid
         o = self.grid_origin
+        if self.boundary_mode == BOUNDARY_METHODS["adami"]:
+            self.mdbc_fallbacks = B.adami_densities(
+                s.x, s.y, s.z, s.rho, s.mass, s.kind, s.halo, self._cell_start,
+                self._fluid_before, self._near_fluid, ncx, ncy, ncz, o[0], o[1], o[2],
+                1.0 / self.cell_size, self.params.reach, self.consts, self.rho_floor_b)
+            self.domain.exchange_halos(s, refresh=True)
+            return
+        if w is None:
+            return
         self.mdbc_fallbacks = B.mdbc_densities(
             s.x, s.y, s.z, s.rho, s.mass, s.kind, s.halo, s.pid, w.slot, w.wall, self._cell_start,
             self._fluid_before, self._near_fluid, ncx, ncy, ncz, o[0], o[1], o[2],

@@ -46,6 +46,7 @@ rule run_sra:
     resources:
         mpi=config["mpi"]["launcher"],
         tasks=config["mpi"]["ocm_tasks"],
+        cpus_per_task=config["seismic"]["solver"]["threads"],
     conda:
         CONDA_ENV
     shell:
@@ -53,7 +54,7 @@ rule run_sra:
         "({resources.tasks} rank(s) asked for; {threads} core(s) reserved here)' > {log:q}; "
         "NUMBA_NUM_THREADS={params.per_rank} {resources.mpi} -n {params.ranks} "
         "python -m mpi4py -m solvers.ocm run {input.models:q} --motion {input.motion:q} "
-        "{params.options} --out {output.response:q} >> {log:q} 2>&1"
+        "{params.options} --ranks {params.ranks} --out {output.response:q} >> {log:q} 2>&1"
 
 
 rule apply_damage:

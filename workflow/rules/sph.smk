@@ -27,6 +27,7 @@ rule run_sph:
     resources:
         mpi=config["mpi"]["launcher"],
         tasks=config["mpi"]["sph_tasks"],
+        cpus_per_task=config["sph"]["threads"],
     conda:
         CONDA_ENV
     shell:
@@ -34,4 +35,4 @@ rule run_sph:
         "({resources.tasks} rank(s) asked for; {threads} core(s) reserved here)' > {log:q}; "
         "NUMBA_NUM_THREADS={params.per_rank} {resources.mpi} -n {params.ranks} "
         "python -m mpi4py -m solvers.sph run {input:q} --out {params.out:q} {params.options} "
-        "--threads {params.per_rank} --progress-seconds 10 >> {log:q} 2>&1"
+        "--threads {params.per_rank} --ranks {params.ranks} --progress-seconds 10 >> {log:q} 2>&1"

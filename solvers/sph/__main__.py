@@ -37,7 +37,8 @@ PHYSICS = {  # CLI name -> (SPHParams field, type, help)
     "--boundary-rho-floor": ("boundary_rho_floor", _onoff,
                              "on (default): boundary densities >= rho0 | off"),
     "--boundary": ("boundary", str, "wall treatment: mdbc (default; modified DBC, English et al. "
-                                    "2022) | dbc (dynamic boundary particles, the study)"),
+                                    "2022) | adami (Adami, Hu & Adams 2012) | dbc (dynamic "
+                                    "boundary particles, the study)"),
     "--mdbc-extrapolation": ("mdbc_extrapolation", str,
                              "mdbc ghost -> boundary particle: gradient | hydrostatic"),
     "--cfl": ("cfl", float, "CFL number of the adaptive step and the fixed-step check (default 0.25)"),

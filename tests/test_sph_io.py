@@ -240,3 +240,46 @@ def test_an_unwritable_output_folder_is_a_clear_error(small_dam, tmp_path, capsy
         assert main(["run", str(path), "--out", str(bad), "--end-time", "0.01", "--quiet"]) == 2
         err = capsys.readouterr().err
         assert f"--out {bad}: cannot write there" in err and "fix:" in err
+
+
+def test_an_interrupted_run_resumes_from_its_work_folder(small_dam, tmp_path):
+    """The workflow's run_sph (`--work OUT.partial --resume`): a run stopped before its end
+    (`--max-steps`, as a killed job) leaves --out empty and its frames and checkpoints in the work
+    folder; the rerun continues from the newest checkpoint and the finished run, moved into --out,
+    equals an uninterrupted one bit for bit. A changed option or particle file starts afresh and
+    the log says why."""
+    path, arrays, attrs = small_dam
+    ref, out, work = tmp_path / "ref", tmp_path / "out", tmp_path / "out.partial"
+    common = ["--end-time", "0.04", "--frame-interval", "0.01", "--quiet"]
+    assert main(["run", str(path), "--out", str(ref), *common]) == 0
+    staged = ["--out", str(out), "--work", str(work), "--resume", *common]
+    assert main(["run", str(path), *staged, "--max-steps", "60"]) == 0
+    assert not any(out.iterdir()) and sorted(work.glob("checkpoints/ckpt_*.npz"))
+    assert "no checkpoint" in (work / "run.log").read_text()
+    assert main(["run", str(path), *staged]) == 0
+    assert not work.exists()
+    log = (out / "run.log").read_text()
+    assert "--resume: continuing from" in log and "ckpt_000000060" in log
+    info = json.loads((out / "run_info.json").read_text())
+    assert info["restart_from_step"] == 60 and info["status"] == "completed"
+    assert info["source_sha256"] and len(info["source_sha256"]) == 64
+    da, _ = _final_state(ref)
+    db, _ = _final_state(out)
+    assert int(da["step"]) == int(db["step"])
+    for k in ("x", "z", "vx", "vz", "rho", "pid"):
+        assert np.array_equal(da[f"state_{k}"], db[f"state_{k}"]), k
+    fa, fb = open_frames(ref), open_frames(out)
+    assert np.array_equal(fa.time.values, fb.time.values)
+    assert np.array_equal(fa.x.values, fb.x.values)
+    # the same diagnostics, row for row (no row twice at the step the first part stopped)
+    assert (out / "diagnostics.csv").read_text() == (ref / "diagnostics.csv").read_text()
+    # interrupted again, then rerun with another option: afresh, saying which option
+    assert main(["run", str(path), *staged, "--max-steps", "30"]) == 0
+    assert main(["run", str(path), *staged, "--max-steps", "30", "--alpha", "0.05"]) == 0
+    assert "option alpha=0.05 differs" in (work / "run.log").read_text()
+    # another particle file (same name, other content): afresh
+    arrays2 = {k: np.array(v, copy=True) for k, v in arrays.items()}
+    arrays2["vx"] = arrays2["vx"] + 1e-3 * (arrays2["kind"] == 0)
+    other = write_particle_file(tmp_path / "dam.nc", arrays2, attrs)
+    assert main(["run", str(other), *staged, "--max-steps", "5", "--alpha", "0.05"]) == 0
+    assert "another particle file" in (work / "run.log").read_text()

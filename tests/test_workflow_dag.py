@@ -88,7 +88,7 @@ def test_slurm_profile_plans_solver_rules_under_srun(root, tmp_path):
         sra = [ln for ln in shells if "-m solvers.ocm" in ln]
         assert len(sph) == 2 and all(
             f"NUMBA_NUM_THREADS=1 srun --mpi=pmi2 -n {n_sph} python -m mpi4py" in ln
-            and f"--ranks {n_sph}" in ln for ln in sph), sph
+            and f"--ranks {n_sph}" in ln and "sph.partial --resume" in ln for ln in sph), sph
         assert len(sra) == 1 and f"srun --mpi=pmi2 -n {n_sra} python -m mpi4py" in sra[0]
         assert f"--ranks {n_sra}" in sra[0]
         assert "slurm_account=CHANGE_ME" in res.stdout

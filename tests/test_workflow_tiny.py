@@ -194,9 +194,9 @@ def test_slurm_cluster_runs_the_tiny_scenario_like_a_local_run(tiny_run, tmp_pat
         for case in ("intact", "damaged"):
             info = json.loads((out / "tsunami" / case / "sph" / "run_info.json").read_text())
             assert info["domain"]["ranks"] == 2 and info["status"] == "completed"
-            first = (out / "logs" / f"run_sph_{case}.log").read_text().splitlines()[0]
+            first = (work / "logs" / "tiny" / f"run_sph_{case}.log").read_text().splitlines()[0]
             assert first.startswith("run_sph: 2 MPI rank(s)") and "srun --mpi=pmi2" in first
-        sra = (out / "logs" / "run_sra.log").read_text()
+        sra = (work / "logs" / "tiny" / "run_sra.log").read_text()
         assert sra.count("on 2 rank(s)") == 1, sra[-2000:]
         # the same products, value for value
         import xarray as xr

@@ -69,6 +69,14 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--checkpoint-minutes", type=float, default=None,
                    help="wall-clock minutes between checkpoints")
     r.add_argument("--restart", default=None, help="checkpoint file or run folder to continue from")
+    r.add_argument("--work", default=None,
+                   help="folder the run writes into while it runs (default: --out); a run that "
+                        "reaches --end-time moves everything from there into --out, so that an "
+                        "interrupted run leaves --out empty and its checkpoints in --work")
+    r.add_argument("--resume", action="store_true",
+                   help="continue from the newest checkpoint in the work folder when it was "
+                        "written from this particle file (same SHA-256) with the same options; "
+                        "otherwise start afresh and log why (the workflow's run_sph uses this)")
     r.add_argument("--probes", default=None, help="probe CSV (name,quantity,x,y,z)")
     r.add_argument("--probe-interval", type=float, default=None,
                    help="simulated seconds between probe samples (default: every step)")
@@ -188,11 +196,23 @@ def cmd_run(a) -> int:
 
     check_world_size(_world_size(), a.ranks, "python -m solvers.sph")
     out = Path(a.out)
+    work = Path(a.work) if a.work else out
     prepare_out(out)
+    if work != out:
+        prepare_out(work)
+    if a.resume and a.restart:
+        raise ValueError("--resume and --restart: give one (--restart names the checkpoint; "
+                         "--resume looks for one in the work folder)")
+    digest = file_sha256(a.particles) if Path(a.particles).is_file() else None
+    resume_from, resume_note = None, ""
+    if a.resume:
+        resume_from, resume_note = resumable(work, a.particles, digest)
     domain = default_domain(rebalance_threshold=a.rebalance_threshold,
                             boundary_weight=a.boundary_weight)
-    setup_logging(out, a.quiet, append=a.restart is not None, rank=domain.rank)
+    setup_logging(work, a.quiet, append=bool(a.restart or resume_from), rank=domain.rank)
     log = logging.getLogger("solvers.sph")
+    if resume_note:
+        log.info("%s", resume_note)
     given = {fld: getattr(a, flag[2:].replace("-", "_")) for flag, (fld, _, _) in PHYSICS.items()}
     given = {k: v for k, v in given.items() if v is not None}
     if a.dt is not None:
@@ -217,16 +237,26 @@ def cmd_run(a) -> int:
                       interpolation=a.interpolation)
     probes = Probes.from_csv(a.probes, a.interpolation) if a.probes else None
     restart = None
-    if a.restart:
-        ck, d, meta = load_newest_checkpoint(a.restart, log)
+    if resume_from is not None:
+        ck, d, meta = resume_from
         stored = SPHParams.from_dict(meta["params"])
-        for k, v in given.items():
-            sv = getattr(stored, k)
-            if (tuple(v) if isinstance(v, (list, tuple)) else v) != (
-                    tuple(sv) if isinstance(sv, (list, tuple)) else sv):
-                raise ValueError(f"--restart {ck}: option {k}={v!r} differs from the checkpoint's "
-                                 f"{sv!r}; a restart continues with the stored options -- fix: drop it")
-        if c0_auto:
+        differs = option_differences(given, stored)
+        if differs or c0_auto != bool(meta.get("c0_auto")):
+            log.info("--resume: not resuming from %s (%s): starting afresh", ck,
+                     differs[0] if differs else "--c0 auto here and there differ")
+            resume_from = None
+    if a.restart or resume_from is not None:
+        if resume_from is not None:
+            ck, d, meta = resume_from
+            stored = SPHParams.from_dict(meta["params"])
+        else:
+            ck, d, meta = load_newest_checkpoint(a.restart, log)
+            stored = SPHParams.from_dict(meta["params"])
+            differs = option_differences(given, stored)
+            if differs:
+                raise ValueError(f"--restart {ck}: {differs[0]}; a restart continues with the "
+                                 "stored options -- fix: drop it")
+        if c0_auto and a.restart:
             raise ValueError("--c0 auto cannot be combined with --restart (c0 is stored)")
         arrays = {k[len("state_"):]: v for k, v in d.items() if k.startswith("state_")}
         state = ParticleState.from_arrays(arrays, pid=arrays["pid"])
@@ -242,10 +272,83 @@ def cmd_run(a) -> int:
     else:
         params = SPHParams(**given)
         sim = Simulation.from_particle_file(a.particles, params, domain=domain, c0_auto=c0_auto)
+    sim.source_digest = digest
+    sim.c0_auto = c0_auto
     if sim.t >= opts.end_time:
         log.info("t=%.6g s is already at or past --end-time %.6g s: nothing to do", sim.t, opts.end_time)
-    run(sim, out, opts, probes=probes, restart=restart, history=history)
+    info = run(sim, work, opts, probes=probes, restart=restart, history=history)
+    if work != out and info is not None and info.get("t_end", 0.0) >= opts.end_time * (1 - 1e-12):
+        comm = getattr(domain, "comm", None)
+        if comm is not None:
+            comm.Barrier()  # every rank has closed its files
+        if domain.rank == 0:
+            move_run(work, out)
+            log.info("moved the finished run from %s to %s", work, out)
     return 0
+
+
+def file_sha256(path) -> str:
+    """SHA-256 hex digest of a file (the particle file a checkpoint was written from)."""
+    import hashlib
+
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 22), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def option_differences(given: dict, stored) -> list[str]:
+    """'option k=v differs from the checkpoint's sv' for every given physics option that does."""
+    out = []
+    for k, v in given.items():
+        sv = getattr(stored, k)
+        if (tuple(v) if isinstance(v, (list, tuple)) else v) != (
+                tuple(sv) if isinstance(sv, (list, tuple)) else sv):
+            out.append(f"option {k}={v!r} differs from the checkpoint's {sv!r}")
+    return out
+
+
+def resumable(work: Path, particles, digest) -> tuple[tuple | None, str]:
+    """((checkpoint path, arrays, meta) or None, why) for ``--resume`` in ``work``: the newest
+    readable checkpoint there, if it was written from a particle file of the same SHA-256 (the
+    options are compared by the caller, which knows them)."""
+    from .output import load_checkpoint
+
+    cks = find_checkpoints(work) if (work / "checkpoints").is_dir() else []
+    if not cks:
+        return None, f"--resume: no checkpoint in {work}: starting from t = 0"
+    skipped = []
+    for ck in cks:
+        try:
+            d, meta = load_checkpoint(ck)
+        except ValueError as exc:
+            skipped.append(str(exc))
+            continue
+        if digest is None or meta.get("source_sha256") != digest:
+            return None, (f"--resume: {ck} was written from another particle file than {particles} "
+                          "(SHA-256 differs): starting from t = 0")
+        note = f"--resume: continuing from {ck}"
+        if skipped:
+            note += f" (skipped unreadable: {'; '.join(skipped)})"
+        return (ck, d, meta), note
+    return None, f"--resume: no readable checkpoint in {work} ({'; '.join(skipped)}): starting from t = 0"
+
+
+def move_run(work: Path, out: Path) -> None:
+    """Move every file and folder of a finished run from ``work`` into ``out`` (replacing what is
+    there), then remove ``work``."""
+    import shutil
+
+    out.mkdir(parents=True, exist_ok=True)
+    for entry in sorted(work.iterdir()):
+        dest = out / entry.name
+        if dest.is_dir() and not dest.is_symlink():
+            shutil.rmtree(dest)
+        elif dest.exists() or dest.is_symlink():
+            dest.unlink()
+        os.replace(entry, dest)
+    work.rmdir()
 
 
 def main(argv=None) -> int:

@@ -288,7 +288,8 @@ def save_checkpoint(path, sim, extra: dict) -> Path:
             return path
         d.update(g)
     meta = {"attrs": _jsonable(sim.attrs), "params": sim.params.to_dict(), "source": sim.source,
-            **extra}
+            "source_sha256": getattr(sim, "source_digest", None),
+            "c0_auto": bool(getattr(sim, "c0_auto", False)), **extra}
     d["meta_json"] = np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8)
     def write(tmp):
         with open(tmp, "wb") as f:

@@ -7,11 +7,17 @@ exactly: ``--boundary dbc --xsph-eps 0.5 --density-diffusion none --alpha 0``, t
 variant ``study-dbc``; figures in solvers/sph/README.md):
 
 ``boundary``           "mdbc" (default: modified dynamic boundary, English et al. 2022,
-                       :mod:`solvers.sph.boundaries`) or "dbc" (the study's dynamic boundary
-                       particles). DBC's wall pressure is that of fluid compressed against the wall:
-                       in a dam break onto a wall (Lobovsky et al. 2014, Buchner 2002; H/dx = 40)
-                       it holds the plateau after the impact 50-80 % low; mDBC extrapolates the
-                       fluid's own density to the wall and reads the plateau within 5-24 %.
+                       :mod:`solvers.sph.boundaries`), "adami" (Adami, Hu & Adams 2012) or "dbc"
+                       (the study's dynamic boundary particles). DBC's wall pressure is that of
+                       fluid compressed against the wall: in a dam break onto a wall (Lobovsky et
+                       al. 2014, Buchner 2002; H/dx = 40) it holds the plateau after the impact
+                       50-80 % low; mDBC extrapolates the fluid's own density to the wall and reads
+                       the plateau within 5-24 %. Adami reads the same plateaus (-1 to +13 % at
+                       Lobovsky, -18 % at Buchner), cuts the impact spikes by 20-30 % (Lobovsky
+                       P1 20.7 -> 14.8 rho g H; SPHERIC Test 2 at dx 0.05 m P1 52.9 -> 37.2 kPa)
+                       and the RMS of 9 of 11 wall-pressure signals, but doubles the SPHERIC H1
+                       water-height error (7 -> 14 % of its peak) and is not yet validated at
+                       dx 0.025 m: mdbc stays the default until it is.
 ``xsph_eps``           XSPH (Monaghan 1989) coefficient, default 0 (off; the study: 0.5). XSPH moves
                        the particles with a smoothed velocity that the continuity equation does not
                        see, so the particle volumes drift from the space they fill: in the same dam

@@ -87,7 +87,8 @@ def run(sim, out_dir, opts: RunOptions, probes=None, restart: dict | None = None
         loads = Loads(sim, opts.interpolation)
         if loads.empty:
             loads = None
-    info = {"version": __version__, "source": sim.source, "out": str(out), "history": history,
+    info = {"version": __version__, "source": sim.source,
+            "source_sha256": getattr(sim, "source_digest", None), "out": str(out), "history": history,
             "params": sim.params.to_dict(), "c0": sim.c0, "dim": sim.dim, "dx": sim.dx, "h": sim.h,
             "run_options": {k: getattr(opts, k) for k in opts.__dataclass_fields__},
             "python": platform.python_version(), "restart_from_step": sim.step_count if restart else None}
@@ -114,6 +115,7 @@ def run(sim, out_dir, opts: RunOptions, probes=None, restart: dict | None = None
     ckpts: list[Path] = []
 
     last_frame_step = sim.step_count if restart else -1
+    last_diag_step = sim.step_count if restart else -1
 
     def write_frame():
         nonlocal frame_index, last_frame_step
@@ -206,6 +208,7 @@ def run(sim, out_dir, opts: RunOptions, probes=None, restart: dict | None = None
                     next_frame += opts.frame_interval
             if wrote_frame or sim.step_count % opts.diag_every == 0:
                 diag.write(sim.diagnostics())
+                last_diag_step = sim.step_count
             sample_probes()
             sample_loads(force=wrote_frame)
             if (opts.checkpoint_every and sim.step_count - last_ckpt_step >= opts.checkpoint_every) or (
@@ -222,7 +225,8 @@ def run(sim, out_dir, opts: RunOptions, probes=None, restart: dict | None = None
         index_before = frame_index
         if last_frame_step != sim.step_count:
             write_frame()
-        diag.write(sim.diagnostics())
+        if last_diag_step != sim.step_count:  # one row per step: not again if the loop wrote it
+            diag.write(sim.diagnostics())
         final_ckpt = checkpoint(final=True, index=index_before)
     except Exception as exc:
         status = f"failed: {exc}"

@@ -19,7 +19,16 @@ dir=${2:?usage: cluster.sh start|stop DIR}
 mkdir -p "$dir"
 dir=$(cd "$dir" && pwd)
 
+# The clients inside a job must find this cluster's config without SLURM_CONF (Snakemake's
+# slurm-jobstep executor drops every SLURM_* variable before its nested srun): the default path
+# /etc/slurm/slurm.conf becomes a link to DIR/slurm.conf while the cluster runs, unless the machine
+# has a config of its own there (then this script refuses to start rather than touch it).
+SYSCONF=${SLURM_SYSCONF:-/etc/slurm/slurm.conf}
+
 stop() {
+    if [ -L "$SYSCONF" ] && [ "$(readlink "$SYSCONF")" = "$dir/slurm.conf" ]; then
+        rm -f "$SYSCONF"
+    fi
     for name in slurmd slurmctld munged; do
         if [ -f "$dir/$name.pid" ]; then
             pid=$(cat "$dir/$name.pid")
@@ -112,6 +121,18 @@ NodeName=$host CPUs=$cpus RealMemory=$mem_mb State=UNKNOWN
 PartitionName=test Nodes=$host Default=YES MaxTime=INFINITE State=UP
 CONF
 export SLURM_CONF="$dir/slurm.conf"
+if { [ -e "$SYSCONF" ] || [ -L "$SYSCONF" ]; } && ! { [ -L "$SYSCONF" ] && [ "$(readlink "$SYSCONF")" = "$SLURM_CONF" ]; }; then
+    if [ -L "$SYSCONF" ] && { [ ! -e "$(readlink "$SYSCONF")" ] \
+            || grep -q "written by tests/slurm/cluster.sh" "$SYSCONF" 2>/dev/null; }; then
+        rm -f "$SYSCONF"  # a link left by an earlier test cluster
+    else
+        fail "$SYSCONF exists (a SLURM installation of this machine's own): the test cluster" \
+             "needs that path -- run the test on a machine without one, or set SLURM_SYSCONF to" \
+             "the default config path of this SLURM build if it differs"
+    fi
+fi
+mkdir -p "$(dirname "$SYSCONF")"
+ln -sfn "$SLURM_CONF" "$SYSCONF"
 
 slurmctld -D -i -f "$SLURM_CONF" >>"$dir/slurmctld.log" 2>&1 &
 echo $! >"$dir/slurmctld.pid.own"

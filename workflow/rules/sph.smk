@@ -2,7 +2,8 @@
 
 
 rule run_sph:
-    """SPH of one case under MPI: `{resources.mpi} -n {resources.tasks} python -m mpi4py -m solvers.sph`."""
+    """SPH of one case under MPI: `{resources.mpi} -n {resources.tasks} python -m mpi4py -m solvers.sph`;
+    an interrupted run resumes from its last checkpoint (sph.partial/) when rerun."""
     input:
         os.path.join(TSUNAMI, "{case}", "particles.nc"),
     output:
@@ -20,6 +21,10 @@ rule run_sph:
     params:
         options=sph_options(config["sph"]),
         out=lambda wc, output: os.path.dirname(output.diagnostics),
+        # the run writes here and moves into sph/ when it reaches its end time: an interrupted job
+        # leaves its checkpoints here (Snakemake deletes the declared outputs before a rerun), and
+        # the rerun continues from the newest one written from the same particle file and options
+        work=lambda wc, output: os.path.dirname(output.diagnostics) + ".partial",
         ranks=mpi_layout(config["sph"]["threads"])[0],
         per_rank=mpi_layout(config["sph"]["threads"])[1],
     # every rank's threads are reserved (not one rank's), so two SPH cases never oversubscribe
@@ -34,5 +39,6 @@ rule run_sph:
         "echo 'run_sph: {params.ranks} MPI rank(s) x {params.per_rank} thread(s) under {resources.mpi} "
         "({resources.tasks} rank(s) asked for; {threads} core(s) reserved here)' > {log:q}; "
         "NUMBA_NUM_THREADS={params.per_rank} {resources.mpi} -n {params.ranks} "
-        "python -m mpi4py -m solvers.sph run {input:q} --out {params.out:q} {params.options} "
+        "python -m mpi4py -m solvers.sph run {input:q} --out {params.out:q} --work {params.work:q} "
+        "--resume {params.options} "
         "--threads {params.per_rank} --ranks {params.ranks} --progress-seconds 10 >> {log:q} 2>&1"

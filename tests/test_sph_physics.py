@@ -96,7 +96,10 @@ def test_rate_constants_switch_terms_off():
     c = P.rate_constants(H, 3, 20.0, 1000.0, (0, 0, -9.81), 1e-6, 0.5, 0.0, 0, 0.1, 7.0)
     assert c.ac == 0.0 and c.dd_c == 0.0 and c.dd_hyd == 0.0
     c = P.rate_constants(H, 3, 20.0, 1000.0, (0, 0, -9.81), 1e-6, 0.5, 0.02, 2, 0.1, 7.0)
-    assert c.ac == pytest.approx(2 * 0.02 * 20 * H)
+    assert c.ac == pytest.approx(2 * 0.02 * 20 * H) and c.ac_wall == c.ac
+    c0 = P.rate_constants(H, 3, 20.0, 1000.0, (0, 0, -9.81), 1e-6, 0.5, 0.02, 2, 0.1, 7.0,
+                          wall_viscosity=0.0)
+    assert c0.ac == c.ac and c0.ac_wall == 0.0
     assert c.dd_c == pytest.approx(2 * 0.1 * H * 20)
     assert c.dd_hyd == pytest.approx(1000 * 9.81 / 400)
     assert c.b_coef == pytest.approx(400 * 1000 / 7)

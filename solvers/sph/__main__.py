@@ -31,6 +31,9 @@ PHYSICS = {  # CLI name -> (SPHParams field, type, help)
     "--nu": ("nu", float, "kinematic viscosity, m^2/s (default 1e-6, Lo & Shao term)"),
     "--gamma": ("gamma", float, "Tait exponent (default 7)"),
     "--alpha": ("alpha", float, "Monaghan artificial viscosity (default 0.02; 0 = the study)"),
+    "--wall-viscosity": ("wall_viscosity", float,
+                         "factor on --alpha for fluid-wall pairs (default 1; 0: no numerical wall "
+                         "friction; DualSPHysics' ViscoBoundFactor)"),
     "--density-diffusion": ("density_diffusion", str,
                             "fourtakas (default) | molteni | none (the study)"),
     "--delta": ("delta", float, "density diffusion coefficient (default 0.1)"),

@@ -270,14 +270,15 @@ def compute_rates(x, y, z, vx, vy, vz, rho, pr2, mass, kind, halo,
                 mf = mj * (sdw * dw * inv_r)
                 # pressure (2.3, first term) with Monaghan's artificial viscosity inside (0 when
                 # alpha = 0), Lo & Shao laminar viscosity (2.3, last term)
-                cp = P.momentum_pressure(mf, pri, pr2[j], P.monaghan_pi(C.ac, vdx, inv_r2e_rsum))
+                isf = 1.0 if kind[j] == FLUID else 0.0
+                ac = C.ac if kind[j] == FLUID else C.ac_wall
+                cp = P.momentum_pressure(mf, pri, pr2[j], P.monaghan_pi(ac, vdx, inv_r2e_rsum))
                 cv = P.lo_shao_viscosity(mf, C.nu4, r2, inv_r2e_rsum)
                 sax += cp * dx + cv * vxij
                 say += cp * dy + cv * vyij
                 saz += cp * dz + cv * vzij
                 sd += P.continuity(mf, vdx)
                 # XSPH and density diffusion between fluid particles only
-                isf = 1.0 if kind[j] == FLUID else 0.0
                 cw = isf * P.xsph_weight(mj, w, inv_rsum)
                 sxx -= cw * vxij
                 sxy -= cw * vyij

@@ -34,6 +34,15 @@ variant ``study-dbc``; figures in solvers/sph/README.md):
                        halves the SPHERIC impact spike but slows the surge (H1 RMS 24 % instead of
                        7 % of its peak).
 
+``wall_viscosity``     factor on ``alpha`` for fluid-wall pairs (default 1, as DualSPHysics'
+                       ViscoBoundFactor). The artificial viscosity is a numerical friction at the
+                       wall (nu_art = alpha c0 h / 8 in 2D, 600x water's at Lobovsky H/dx = 40). With
+                       0 the Lobovsky front reaches the wall on time (P1's first peak at t sqrt(g/H)
+                       = 2.47, experiment 2.45, instead of 2.56) and the impact peak drops
+                       20.7 -> 11.9 rho g H, but the plateaus overshoot (+55 / +35 / -31 % at
+                       P1 / P3 / P4 instead of +8 / -4 / -23 %; with adami +64 / +41 / -30 %) and
+                       P3's raw/2 ms ratio is 1.68: not the default.
+
 ``boundary_rho_floor`` (default True) is part of the boundary method rather than of the study's
 equations: boundary densities are not allowed below rho0, as in DualSPHysics' dynamic boundaries,
 because a wall the water leaves would otherwise suck fluid particles in with negative pressure.
@@ -59,6 +68,7 @@ class SPHParams:
     xsph_eps: float = 0.0             # XSPH coefficient epsilon (Monaghan 1989); the study: 0.5
     c0: float | None = None           # reference speed of sound (m s-1); None: file attribute
     alpha: float = 0.02               # artificial viscosity (Monaghan 1992); 0 = off (the study)
+    wall_viscosity: float = 1.0       # factor on alpha for fluid-wall pairs (0: no numerical wall friction)
     density_diffusion: str = "fourtakas"  # "none" (the study) | "molteni" | "fourtakas"
     delta: float = 0.1                # density diffusion coefficient
     boundary_rho_floor: bool = True   # boundary densities kept >= rho0 (no suction)
@@ -83,7 +93,8 @@ class SPHParams:
             raise ValueError(f"mdbc_extrapolation={self.mdbc_extrapolation!r}: choose one of "
                              f"{list(MDBC_EXTRAPOLATION)}")
         checks = {"gamma": self.gamma > 0, "nu": self.nu >= 0, "xsph_eps": 0 <= self.xsph_eps <= 1,
-                  "alpha": self.alpha >= 0, "delta": self.delta >= 0, "cfl": 0 < self.cfl <= 1,
+                  "alpha": self.alpha >= 0, "wall_viscosity": self.wall_viscosity >= 0,
+                  "delta": self.delta >= 0, "cfl": 0 < self.cfl <= 1,
                   "force_coef": 0 < self.force_coef <= 1, "visc_coef": 0 < self.visc_coef <= 1,
                   "reach": self.reach in (1, 2, 3), "skin": 0 < self.skin <= 1}
         for k, ok in checks.items():

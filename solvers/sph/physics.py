@@ -192,7 +192,8 @@ class RateConstants(NamedTuple):
     eta2: float         # 0.01 h^2 (m^2)
     nu4: float          # 4 nu (m^2 s-1), Lo & Shao
     eps_xsph: float     # XSPH epsilon
-    ac: float           # 2 alpha c0 h, Monaghan artificial viscosity (0: off)
+    ac: float           # 2 alpha c0 h, Monaghan artificial viscosity (0: off), fluid-fluid pairs
+    ac_wall: float      # the same for fluid-boundary pairs (wall_viscosity x ac)
     dd_c: float         # 2 delta h c0, density diffusion (0: off)
     dd_hyd: float       # rho0 g / c0^2, Fourtakas' hydrostatic correction (0: Molteni or off)
     rho0: float         # reference density (kg m-3)
@@ -243,15 +244,17 @@ def gauss_solve(A, n):
 
 def rate_constants(h: float, dim: int, c0: float, rho0: float, gravity, nu: float, xsph_eps: float,
                    alpha: float, dd_mode: int, delta: float, gamma: float,
-                   dbc: bool = True) -> RateConstants:
+                   dbc: bool = True, wall_viscosity: float = 1.0) -> RateConstants:
     """The record of :class:`RateConstants` for one run (``dd_mode``: 0 none, 1 Molteni, 2 Fourtakas;
-    ``dbc``: boundary densities from continuity, False when a wall treatment sets them)."""
+    ``dbc``: boundary densities from continuity, False when a wall treatment sets them;
+    ``wall_viscosity``: the factor on alpha for fluid-boundary pairs, DualSPHysics' ViscoBoundFactor)."""
     sigma = kernel_sigma(h, dim)
     gx, gy, gz = (float(v) for v in gravity)
     g = math.sqrt(gx * gx + gy * gy + gz * gz)
     return RateConstants(
         h=h, inv_h=1.0 / h, h4=4.0 * h * h, sigma=sigma, sdw=sigma / h, eta2=0.01 * h * h,
         nu4=4.0 * nu, eps_xsph=xsph_eps, ac=alpha * c0 * h * 2.0,
+        ac_wall=wall_viscosity * alpha * c0 * h * 2.0,
         dd_c=2.0 * delta * h * c0 if dd_mode != 0 else 0.0,
         dd_hyd=rho0 * g / (c0 * c0) if dd_mode == 2 else 0.0,
         rho0=rho0, inv_rho0=1.0 / rho0, b_coef=c0 * c0 * rho0 / gamma, gamma=gamma,

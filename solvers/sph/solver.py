@@ -86,7 +86,8 @@ class Simulation:
                              f"{REBUILD_FIX}; or run --boundary dbc")
         self.consts = P.rate_constants(self.h, self.dim, self.c0, self.rho0, self.gravity, p.nu,
                                        p.xsph_eps, p.alpha, self.dd_mode, p.delta, p.gamma,
-                                       dbc=self.boundary_mode == BOUNDARY_METHODS["dbc"])
+                                       dbc=self.boundary_mode == BOUNDARY_METHODS["dbc"],
+                                       wall_viscosity=p.wall_viscosity)
         # MPI: halos wide enough for the ghost points (mdbc) and the wall points of the loads
         self.halo_extra = 0.0
         if walls is not None:

@@ -48,7 +48,7 @@ def write_netcdf_atomic(ds: xr.Dataset, path, encoding: dict | None = None) -> P
         path, lambda tmp: ds.to_netcdf(tmp, format="NETCDF4", encoding=encoding))
 
 
-def open_netcdf_checked(path, what: str, required, fix: str) -> xr.Dataset:
+def open_netcdf_checked(path, what: str, required, fix: str, decode_times: bool = True) -> xr.Dataset:
     """Open ``path`` (loaded into memory) and check that it holds the ``required`` variables.
 
     Errors (ValueError) name the file and, for a missing file or missing variables, ``fix``;
@@ -58,7 +58,7 @@ def open_netcdf_checked(path, what: str, required, fix: str) -> xr.Dataset:
     if not path.exists():
         raise ValueError(f"{path}: {what} does not exist -- fix: {fix}")
     try:
-        with xr.open_dataset(path, engine="netcdf4") as ds:
+        with xr.open_dataset(path, engine="netcdf4", decode_times=decode_times) as ds:
             ds = ds.load()
     except Exception as exc:
         raise ValueError(f"{path}: cannot read the {what} as netCDF ({exc}) -- fix: {fix}") from exc

@@ -58,6 +58,19 @@ def test_run_writes_a_complete_response(models, tmp_path):
             pytest.approx(float(ds["roof_drift_max"][b]), rel=1e-9)
     attrs = json.loads(ds.attrs["motion"])
     assert attrs["pga_east"] == pytest.approx(8.0) or attrs["pga_north"] == pytest.approx(8.0)
+    # CF-1.8 (IOOS compliance checker): int32, numeric flagged direction, and a time coordinate
+    # from the K-NET record's own clock: first sample 15 s before Record Time 2018/01/24 19:51:xx
+    # JST, plus the window start
+    from cfcheck import cf_check
+
+    for f in (out, path):
+        passed, report = cf_check(f)
+        assert passed, report
+    with xr.open_dataset(out) as raw:  # decoded: absolute UTC times
+        t0 = raw["time"].values[0]
+        assert str(t0).startswith("2018-01-24T10:5")
+        assert raw["direction"].attrs["flag_meanings"] == "east north"
+    assert ds["time"].values[0] == 0.0 and ds["time"].attrs["units"].startswith("seconds since")
 
 
 def test_buildings_do_not_interact_in_the_kernel(models):

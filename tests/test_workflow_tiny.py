@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from ccd.grid import read_grid
+from cfcheck import cf_check
 
 pytestmark = pytest.mark.slow
 
@@ -24,24 +25,6 @@ def smk(root, workdir, *args, timeout=1200):
     cmd = [sys.executable, "-m", "snakemake", "--snakefile", str(root / "Snakefile"),
            "--directory", str(workdir), "--configfile", str(workdir / "tiny.yaml"), *args]
     return subprocess.run(cmd, cwd=workdir, capture_output=True, text=True, timeout=timeout)
-
-
-def cf_check(path) -> tuple[bool, str]:
-    """(passed, report) of the IOOS compliance checker's cf:1.8 suite on one file."""
-    import contextlib
-    import io
-    import tempfile
-
-    from compliance_checker.runner import CheckSuite, ComplianceChecker
-
-    CheckSuite.load_all_available_checkers()
-    with tempfile.TemporaryDirectory() as d:
-        report = Path(d) / "report.txt"
-        with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
-            passed, _ = ComplianceChecker.run_checker(str(path), ["cf:1.8"], 0, "normal",
-                                                      output_filename=str(report),
-                                                      output_format="text")
-        return passed, report.read_text()
 
 
 def planned_jobs(stdout: str) -> list[tuple[str, str]]:
@@ -98,7 +81,8 @@ def test_products_have_contract_and_non_trivial_values(tiny_run):
             assert ts.attrs["featureType"] == "timeSeries" and ts["time"].dtype.kind == "M", f
             assert all(ts[c].dtype.kind != "O" for c in ts.coords), f
     # every netCDF product passes the IOOS compliance checker's CF-1.8 suite
-    for f in sorted([*(out / "ccd").glob("*.nc"), *(out / "products").glob("*.nc")]):
+    for f in sorted([*(out / "ccd").glob("*.nc"), *(out / "products").glob("*.nc"),
+                     *(out / "seismic").glob("*.nc")]):
         passed, report = cf_check(f)
         assert passed, report
     # the seismic stage damages the city: the strongest 5 s of the record collapse some houses, so

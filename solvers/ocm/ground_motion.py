@@ -171,6 +171,23 @@ def read_knet(path) -> GroundMotion:
     return GroundMotion(acc_gal * GAL, dt, meta)
 
 
+def first_sample_utc(meta: dict, offset_s: float = 0.0) -> str | None:
+    """ISO 8601 UTC time (``YYYY-MM-DDTHH:MM:SS.fffZ``) of the record's sample at ``offset_s``
+    seconds after its first one, when the file states an absolute time (K-NET/KiK-net: the first
+    sample is 15 s before ``Record Time``, which is JST = UTC+9); None otherwise."""
+    import datetime as dt
+
+    rec = meta.get("record_time_jst")
+    if not rec:
+        return None
+    try:
+        t = dt.datetime.strptime(rec.strip(), "%Y/%m/%d %H:%M:%S")
+    except ValueError:
+        return None
+    t = t - dt.timedelta(hours=9, seconds=15) + dt.timedelta(seconds=float(offset_s))
+    return t.strftime("%Y-%m-%dT%H:%M:%S.%f")[:-3] + "Z"
+
+
 def read_knet_set(stem) -> dict[str, GroundMotion]:
     """Read the three components ``<stem>.NS/.EW/.UD`` (or KiK-net ``NS2...``) of one record."""
     stem = Path(stem)

@@ -117,13 +117,14 @@ def write_models(path, skeletons: list[Skeleton], cfg: DesignConfig, history: st
         raise ValueError(f"{path}: no buildings to write")
     nb = len(skeletons)
     data = {}
-    counts = {d: np.array([len(getattr(s, src)[key]) for s in skeletons], np.int64)
+    # int32 throughout: CF 1.8's data types have no 64-bit integers
+    counts = {d: np.array([len(getattr(s, src)[key]) for s in skeletons], np.int32)
               for d, src, key in (("storey", "storey", "h"), ("node", "nodes", "x"),
                                   ("member", "members", "kind"))}
-    counts["grid_x"] = np.array([s.xs.size for s in skeletons], np.int64)
-    counts["grid_y"] = np.array([s.ys.size for s in skeletons], np.int64)
+    counts["grid_x"] = np.array([s.xs.size for s in skeletons], np.int32)
+    counts["grid_y"] = np.array([s.ys.size for s in skeletons], np.int32)
     for dim, cnt in counts.items():
-        start = np.concatenate([[0], np.cumsum(cnt)[:-1]])
+        start = np.concatenate([[0], np.cumsum(cnt)[:-1]]).astype(np.int32)
         data[f"{dim}_start"] = (("building",), start, {"units": "1", "long_name":
                                 f"first {dim} row of the building", "sample_dimension": dim})
         data[f"{dim}_count"] = (("building",), cnt, {"units": "1", "long_name":
@@ -144,7 +145,7 @@ def write_models(path, skeletons: list[Skeleton], cfg: DesignConfig, history: st
         for k in BUILDING_VARS:
             bvals[k].append(row[k])
     for k, (u, ln) in BUILDING_VARS.items():
-        data[k] = (("building",), np.asarray(bvals[k], np.int64 if k in INT_VARS else np.float64),
+        data[k] = (("building",), np.asarray(bvals[k], np.int32 if k in INT_VARS else np.float64),
                    {"units": u, "long_name": ln})
     for dim, src, table in (("storey", "storey", STOREY_VARS), ("node", "nodes", NODE_VARS),
                             ("member", "members", MEMBER_VARS)):
@@ -156,13 +157,14 @@ def write_models(path, skeletons: list[Skeleton], cfg: DesignConfig, history: st
                        {"units": "m", "long_name": "column grid lines along x, building axes"})
     data["grid_ys"] = (("grid_y",), np.concatenate([s.ys for s in skeletons]),
                        {"units": "m", "long_name": "column grid lines along y, building axes"})
-    gattrs = {"title": "OCM member-level models of buildings (tsunamicity arrow iii)",
+    gattrs = {"Conventions": "CF-1.8",
+              "title": "OCM member-level models of buildings (tsunamicity arrow iii)",
               "conventions": "contiguous ragged arrays per building (<dim>_start, <dim>_count); "
                              "SI units; building axes x along the long side of the footprint's "
                              "minimum rotated rectangle, origin at its centre, z up; see "
                              "solvers/ocm/model_file.py",
               "design_config": json.dumps(cfg.as_dict(), sort_keys=True),
-              "history": history, "source": "tsunamicity solvers.ocm.design", "n_buildings": nb}
+              "history": history, "source": "tsunamicity solvers.ocm.design", "n_buildings": np.int32(nb)}
     gattrs.update(attrs or {})
     ds = xr.Dataset(data, attrs=gattrs)
     enc = {k: {"zlib": True, "complevel": 4, "shuffle": True} for k in data}

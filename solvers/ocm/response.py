@@ -23,11 +23,14 @@ floor       floor_level          1..n (floor i is the top of storey i); floor_z 
             residual             (floor, direction) displacement at the end, CRS axes (m)
             disp                 (floor, direction, time) floor displacement relative to the
                                  ground in CRS axes east/north (m, float32), every ``output_dt``
+direction   direction            0 east, 1 north (``flag_values`` / ``flag_meanings``)
 member      member_building ...  member-level model only: one row per member of the lumped
                                  frames (building row, direction, kind, level, line), its
                                  largest end rotations and shear deformation and the times its
                                  springs first yielded (the hinge sequence; NaN: never)
-time        time                 s (the record time; decimation: every k-th record step)
+time        time                 s from the start of the ground-motion window (every k-th record
+                                 step); a CF time coordinate ``seconds since`` the window's first
+                                 sample in UTC when the record states its time (K-NET)
 =========== ==================== =========================================================
 
 Global attributes: ``motion`` (files, format, PGA, scale factor, baseline), ``solver_options``
@@ -81,12 +84,12 @@ def write_response(path, out: dict, attrs: dict) -> Path:
     """Write the gathered result ``out`` (keys of the module table) atomically."""
     path = Path(path)
     nb = out["bid"].size
-    data = {"bid": (("building",), out["bid"].astype(np.int64), {"units": "1",
+    data = {"bid": (("building",), out["bid"].astype(np.int32), {"units": "1",
                                                                  "long_name": "building id"})}
     for k, (u, ln) in BUILDING_OUT.items():
-        data[k] = (("building",), np.asarray(out[k]), {"units": u, "long_name": ln})
-    cnt = np.asarray(out["storeys"], np.int64)
-    data["floor_start"] = (("building",), np.concatenate([[0], np.cumsum(cnt)[:-1]]),
+        data[k] = (("building",), _cf_dtype(out[k]), {"units": u, "long_name": ln})
+    cnt = np.asarray(out["storeys"], np.int32)
+    data["floor_start"] = (("building",), np.concatenate([[0], np.cumsum(cnt)[:-1]]).astype(np.int32),
                            {"units": "1", "sample_dimension": "floor",
                             "long_name": "first floor row of the building"})
     data["floor_count"] = (("building",), cnt, {"units": "1", "sample_dimension": "floor",
@@ -97,7 +100,7 @@ def write_response(path, out: dict, attrs: dict) -> Path:
           "storey_drift_max_x": ("rad", "max drift angle of the storey below, building x"),
           "storey_drift_max_y": ("rad", "max drift angle of the storey below, building y")}
     for k, (u, ln) in fl.items():
-        data[k] = (("floor",), np.asarray(out[k]), {"units": u, "long_name": ln})
+        data[k] = (("floor",), _cf_dtype(out[k]), {"units": u, "long_name": ln})
     data["disp_peak"] = (("floor", "direction"), out["disp_peak"],
                          {"units": "m", "long_name": "floor displacement at t_peak (CRS axes)"})
     data["residual"] = (("floor", "direction"), out["residual"],
@@ -111,19 +114,40 @@ def write_response(path, out: dict, attrs: dict) -> Path:
             arr = np.asarray(mem[k])
             arr = arr.astype(np.int32) if arr.dtype.kind in "iu" else arr.astype(np.float64)
             data[f"member_{k}"] = (("member",), arr, {"units": u, "long_name": ln})
-    ds = xr.Dataset(data, coords={"time": ("time", out["time"], {"units": "s"}),
-                                  "direction": ("direction", ["east", "north"])},
-                    attrs={"title": "OCM seismic response of buildings (tsunamicity)",
-                           "n_buildings": nb, **attrs})
+    t_attrs = {"long_name": "time from the start of the ground-motion window", "axis": "T"}
+    origin = json.loads(attrs.get("motion", "{}")).get("window_start_utc")
+    if origin:  # the record states its absolute time (K-NET): a CF time coordinate
+        t_attrs.update(standard_name="time", calendar="standard")
+        t_units = f"seconds since {origin.replace('T', ' ').rstrip('Z')}"
+    else:       # no absolute time in the record: seconds from the window's start
+        t_units = "s"
+    ds = xr.Dataset(data, coords={
+        "time": ("time", np.asarray(out["time"], np.float64), t_attrs),
+        "direction": ("direction", np.array([0, 1], np.int32),
+                      {"long_name": "horizontal direction (CRS axes)", "flag_values":
+                       np.array([0, 1], np.int32), "flag_meanings": "east north"})},
+        attrs={"Conventions": "CF-1.8", "title": "OCM seismic response of buildings (tsunamicity)",
+               "n_buildings": np.int32(nb), **attrs})
     enc = {k: {"zlib": True, "complevel": 3} for k in data}
+    # the times stay float seconds in memory (readers open with decode_times=False); on disk
+    # their units say from when
+    ds["time"].attrs["units"] = t_units
+    enc["time"] = {"_FillValue": None, "dtype": "float64"}
+    enc["direction"] = {"_FillValue": None}
     return write_netcdf_atomic(ds, path, enc)
+
+
+def _cf_dtype(values) -> np.ndarray:
+    """Integers as int32 (CF 1.8 has no 64-bit integers in its data types), floats as float64."""
+    a = np.asarray(values)
+    return a.astype(np.int32) if a.dtype.kind in "iub" else a.astype(np.float64)
 
 
 def read_response(path) -> xr.Dataset:
     """Open and validate a response file (loaded into memory)."""
     return open_netcdf_checked(path, "response file",
                                ("bid", "drift_max", "roof_drift_max", "floor_start", "disp"),
-                               "run run_sra (python -m solvers.ocm) again")
+                               "run run_sra (python -m solvers.ocm) again", decode_times=False)
 
 
 def options_json(opt) -> str:

@@ -61,7 +61,8 @@ def load_motion(paths, fmt="auto", units="auto", scale_pga=None, baseline_order=
             "scale_factor": factor, "baseline_order": baseline_order, "dt": dt,
             "record_duration": record_s, "window_start": t0,
             "window_start_rule": window_start if isinstance(window_start, str) else "given",
-            "duration": (ae.size - 1) * dt}
+            "duration": (ae.size - 1) * dt,
+            "window_start_utc": gm.first_sample_utc(comps[0].meta, t0)}
     return ae, an, dt, meta
 
 
@@ -236,7 +237,8 @@ def run(models_path, motion_paths, out_path, opt: SolverOptions | None = None, f
                "failures": int(out["failures"].sum()), "ranks": size}
     attrs = {"motion": json.dumps(mmeta), "solver_options": options_json(opt),
              "reduction": REDUCTION, "models": str(models_path),
-             "history": history, "summary": json.dumps(summary)}
+             "history": history or f"solvers.ocm.run.run({str(models_path)!r}, ...) (Python API)",
+             "summary": json.dumps(summary)}
     if member_parts:
         mem = {k: np.concatenate([mp[k] for mp in member_parts]) for k in member_parts[0]}
         order = np.lexsort((mem["line"], mem["level"], mem["kind"], mem["direction"],

@@ -165,6 +165,26 @@ def test_restart_on_other_rank_count(case):
 
 
 @needs_mpi
+@pytest.mark.timeout(400)
+def test_restart_on_the_same_rank_count_is_bit_identical(case):
+    """3 ranks for half the steps, then a restart on 3 ranks: the checkpoint's decomposition (tree,
+    each rank's own particles in their order, rebuild state) is restored, so the end state equals an
+    uninterrupted 3-rank run bit for bit. (Measured before: a new decomposition at the restart,
+    whose cuts fall elsewhere after the 3-rank run's rebuild, left 2.3e-13 in the end state here and
+    5.8e-11 m in the issue's case.)"""
+    d, path = case
+    ref, out = d / "same_ref", d / "same"
+    _sph([path, "--out", ref, "--max-steps", STEPS], n=3)
+    _sph([path, "--out", out, "--max-steps", STEPS // 2], n=3)
+    _sph([path, "--out", out, "--restart", out, "--max-steps", STEPS - STEPS // 2], n=3)
+    assert "the checkpoint's decomposition" in (out / "run.log").read_text()
+    a, b = _frames(ref).isel(time=-1), _frames(out).isel(time=-1)
+    assert float(a.time) == float(b.time)
+    for k in ("x", "y", "z", "vx", "vy", "vz", "rho"):
+        assert np.array_equal(a[k].values, b[k].values, equal_nan=True), k
+
+
+@needs_mpi
 @pytest.mark.timeout(300)
 def test_invariants_rebalance_and_halos(case):
     """Skewed start -> one rebuild -> imbalance <= 1.1; every step: each particle owned once, count

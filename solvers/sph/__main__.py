@@ -263,6 +263,12 @@ def cmd_run(a) -> int:
             raise ValueError("--c0 auto cannot be combined with --restart (c0 is stored)")
         arrays = {k[len("state_"):]: v for k, v in d.items() if k.startswith("state_")}
         state = ParticleState.from_arrays(arrays, pid=arrays["pid"])
+        restore = getattr(domain, "restore", None)
+        if restore is not None:
+            same = restore(d)
+            log.info("restart: %s", "the checkpoint's decomposition (same ranks: bit-identical)"
+                     if same else "a new decomposition (the checkpoint was made on "
+                     f"{int(d.get('domain_nranks', 0)) or 'an unknown number of'} ranks)")
         stored.c0 = float(d["c0"])
         sim = Simulation(state, meta["attrs"], stored, domain=domain, source=meta["source"],
                          walls=WallTable.from_checkpoint(d))

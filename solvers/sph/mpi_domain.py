@@ -174,10 +174,40 @@ class KDTreeDomain:
                 return f"rank {r}: {m}"
         return None
 
+    # ------------------------------------------------------------------ checkpoints
+    def checkpoint_dict(self) -> dict:
+        """The decomposition at a checkpoint (collective): the tree, each rank's count of own
+        particles (the checkpoint's particles are gathered in rank order), and the rebuild state,
+        so that a restart on the same number of ranks continues with the same particles on the
+        same ranks in the same order, bit-identically."""
+        t0 = time.perf_counter()
+        own = int(np.count_nonzero(self.sim.state.halo == 0))
+        counts = np.array(self.comm.allgather(own), np.int64)
+        self.comm_seconds += time.perf_counter() - t0
+        t = self.tree
+        return {"domain_nranks": np.int64(self.size), "domain_rank_counts": counts,
+                "domain_axis": t.axis, "domain_split": t.split, "domain_left": t.left,
+                "domain_right": t.right, "domain_boxes": t.boxes,
+                "domain_trigger": np.float64(self._trigger),
+                "domain_rebuilds": np.int64(self.rebuilds)}
+
+    def restore(self, d: dict) -> bool:
+        """Use a checkpoint's decomposition at :meth:`attach` when it was made on as many ranks as
+        this run has (True); otherwise (another rank count, or an older checkpoint) the tree is
+        built anew from the particles (False)."""
+        self._restored = None
+        if "domain_nranks" in d and int(d["domain_nranks"]) == self.size:
+            self._restored = d
+        return self._restored is not None
+
     # ------------------------------------------------------------------ set-up
     def attach(self, sim) -> None:
-        """Partition the replicated initial state: build the tree, keep own particles."""
+        """Partition the replicated initial state: build the tree, keep own particles (or, after
+        :meth:`restore`, take the checkpoint's tree and this rank's own particles back)."""
         self.sim = sim
+        if getattr(self, "_restored", None) is not None:
+            self._attach_restored(sim)
+            return
         # 2h + skin, + the reach of the ghost points (mdbc) and wall points (loads) beyond their
         # boundary particle
         self.radius = sim.cell_size * sim.params.reach + getattr(sim, "halo_extra", 0.0)
@@ -193,6 +223,29 @@ class KDTreeDomain:
         s.keep(self.tree.owner(s.x, s.y) == self.rank)
         self._log_balance("initial decomposition")
         self._set_trigger()
+
+    def _attach_restored(self, sim) -> None:
+        d = self._restored
+        self._restored = None
+        self.radius = sim.cell_size * sim.params.reach + getattr(sim, "halo_extra", 0.0)
+        s = sim.state
+        counts = np.asarray(d["domain_rank_counts"], np.int64)
+        if int(counts.sum()) != s.n:
+            raise ValueError(f"{sim.source}: the checkpoint's rank counts ({int(counts.sum())} "
+                             f"particles) do not match its {s.n} particles -- fix: restart from "
+                             "another checkpoint")
+        self.tree = kdtree.KDTree(axis=np.asarray(d["domain_axis"]),
+                                  split=np.asarray(d["domain_split"]),
+                                  left=np.asarray(d["domain_left"]),
+                                  right=np.asarray(d["domain_right"]),
+                                  boxes=np.asarray(d["domain_boxes"]), nranks=self.size)
+        start = int(counts[:self.rank].sum())
+        mine = np.zeros(s.n, bool)
+        mine[start:start + int(counts[self.rank])] = True
+        s.keep(mine)
+        self._trigger = float(d["domain_trigger"])
+        self.rebuilds = int(d["domain_rebuilds"])
+        self._log_balance("decomposition of the checkpoint")
 
     def _weights(self, s):
         """(selection, weights) of the particles the tree balances; weights None = count."""

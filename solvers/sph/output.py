@@ -280,6 +280,9 @@ def save_checkpoint(path, sim, extra: dict) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     d = sim.checkpoint_dict()
+    domain_state = getattr(getattr(sim, "domain", None), "checkpoint_dict", None)
+    if domain_state is not None:  # collective: the decomposition, for a same-rank restart
+        d.update(domain_state())
     if getattr(getattr(sim, "domain", None), "size", 1) > 1:
         # one file from the own particles of every rank: restarts on any rank count
         own = d["state_halo"] == 0

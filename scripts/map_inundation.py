@@ -82,7 +82,7 @@ from ccd.shape import read_buildings
 
 log = logging.getLogger("map_inundation")
 
-FRAME_VARIABLES = ("x", "y", "z", "vx", "vy", "rho")
+FRAME_VARIABLES = ("x", "y", "z", "vx", "vy", "vz", "rho")
 ARRIVAL_MODES = ("linear", "frame")
 BUILDING_COLUMNS = ("bid", "n_cells", "max_depth_m", "max_speed_m_s", "arrival_time_s", "height_m",
                     "max_momentum_flux_m3_s2")
@@ -124,9 +124,14 @@ class Settings:
 # --------------------------------------------------------------------------------------------------
 
 def list_frames(sph_dir) -> list[Path]:
-    """The frame files of an SPH output folder in order; CCDError when there are none."""
+    """The frame files of an SPH output folder (or of its ``frames`` folder itself) in order;
+    CCDError when there are none. The one reader of the solver's frames for the workflow's scripts
+    (map_inundation, extract_gauges, plot_flow, animate_flow): :func:`list_frames`,
+    :func:`frame_times`, :func:`read_frame`, :func:`iter_frames`."""
     sph_dir = Path(sph_dir)
     frames_dir = sph_dir / "frames"
+    if not frames_dir.is_dir() and sph_dir.name == "frames" and sph_dir.is_dir():
+        frames_dir = sph_dir
     if not frames_dir.is_dir():
         raise CCDError(frames_dir, "the SPH frames folder does not exist",
                        fix="run the SPH solver with --out pointing at " + str(sph_dir))
@@ -149,6 +154,7 @@ class Frame:
     z: np.ndarray
     vx: np.ndarray
     vy: np.ndarray
+    vz: np.ndarray
     rho: np.ndarray
     dim: int
     dx: float
@@ -190,8 +196,37 @@ def read_frame(path) -> Frame:
     dim = int(attrs["dim"])
     if dim not in (2, 3):
         raise CCDError(path, f"attribute dim={dim} must be 2 or 3")
-    return Frame(path, time, pid, arr["x"], arr["y"], arr["z"], arr["vx"], arr["vy"], arr["rho"],
+    return Frame(path, time, pid, arr["x"], arr["y"], arr["z"], arr["vx"], arr["vy"], arr["vz"],
+                 arr["rho"],
                  dim, float(attrs["dx"]), float(attrs["h"]), float(attrs.get("rho0", 1000.0)))
+
+
+def frame_time(path) -> float:
+    """The time (s) of one frame file, without reading its particles."""
+    import netCDF4
+
+    try:
+        with netCDF4.Dataset(path, "r") as ds:
+            return float(np.asarray(ds.variables["time"][:]).reshape(-1)[0])
+    except Exception as exc:
+        raise CCDError(path, f"cannot read the frame's time ({type(exc).__name__}: {exc})",
+                       fix="the file is truncated; rerun the SPH solver") from exc
+
+
+def _check_after(path, t: float, last: float) -> None:
+    if not t > last:
+        raise CCDError(path, f"frame time {t} s does not come after the previous one ({last} s)",
+                       fix="remove stale frames (e.g. from an older run) from the folder")
+
+
+def frame_times(sph_dir) -> list[tuple[float, Path]]:
+    """(time in s, path) of every frame in order, checking that times increase strictly."""
+    out = []
+    for f in list_frames(sph_dir):
+        t = frame_time(f)
+        _check_after(f, t, out[-1][0] if out else -math.inf)
+        out.append((t, f))
+    return out
 
 
 def iter_frames(sph_dir):
@@ -199,9 +234,7 @@ def iter_frames(sph_dir):
     last = -math.inf
     for f in list_frames(sph_dir):
         fr = read_frame(f)
-        if not fr.time > last:
-            raise CCDError(f, f"frame time {fr.time} s does not come after the previous one ({last} s)",
-                           fix="remove stale frames (e.g. from an older run) from the folder")
+        _check_after(f, fr.time, last)
         last = fr.time
         yield fr
 

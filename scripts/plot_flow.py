@@ -54,55 +54,24 @@ SPEED_SAMPLE = 200_000   # speeds per frame for the colour limit's percentile
 # ------------------------------------------------------------------------------------------ frames
 
 def frame_index(frames_dir) -> list[tuple[float, Path]]:
-    """(time in s, path) of every ``frame_NNNNNN.nc`` in an SPH frames folder, in file order.
+    """(time in s, path) of every ``frame_NNNNNN.nc`` in an SPH frames folder, in file order
+    (the ``frames`` folder itself or the run's output folder that holds it;
+    :func:`scripts.map_inundation.frame_times`, the workflow's one frame reader)."""
+    from scripts.map_inundation import frame_times
 
-    Accepts the ``frames`` folder itself or the run's output folder that holds it."""
-    import netCDF4
-
-    d = Path(frames_dir)
-    if (d / "frames").is_dir():
-        d = d / "frames"
-    if not d.is_dir():
-        raise CCDError(d, "the SPH frames folder does not exist", fix="run the rule run_sph first")
-    files = sorted(d.glob("frame_*.nc"))
-    if not files:
-        raise CCDError(d, "no frame_*.nc files in the SPH frames folder",
-                       fix="run the SPH solver with a --frame-interval")
-    out = []
-    for f in files:
-        try:
-            with netCDF4.Dataset(f, "r") as ds:
-                t = float(ds.variables["time"][...])
-        except Exception as exc:
-            raise CCDError(f, f"cannot read the frame's time ({type(exc).__name__}: {exc})",
-                           fix="the file is truncated; rerun the SPH solver") from exc
-        if out and not t > out[-1][0]:
-            raise CCDError(f, f"time {t} s does not follow the previous frame's {out[-1][0]} s",
-                           fix="remove stale frames and rerun the SPH solver")
-        out.append((t, f))
-    return out
+    return frame_times(frames_dir)
 
 
 def read_fluid(path) -> dict[str, np.ndarray]:
-    """Positions (m) and speed |v| (m s-1) of the fluid particles of one frame (NaN rows dropped)."""
-    import netCDF4
+    """Positions (m) and speed |v| (m s-1) of the fluid particles of one frame (NaN rows dropped),
+    read by :func:`scripts.map_inundation.read_frame`."""
+    from scripts.map_inundation import read_frame
 
-    try:
-        with netCDF4.Dataset(path, "r") as ds:
-            ds.set_auto_mask(False)
-            a = {k: np.asarray(ds.variables[k][:], dtype=np.float64)
-                 for k in ("x", "y", "z", "vx", "vy", "vz")}
-            time = float(ds.variables["time"][...])
-            dx = float(ds.getncattr("dx")) if "dx" in ds.ncattrs() else float("nan")
-    except KeyError as exc:
-        raise CCDError(path, f"frame variable {exc} is missing",
-                       fix="frames are written by solvers/sph/output.py FrameWriter") from exc
-    except OSError as exc:
-        raise CCDError(path, f"cannot open the frame ({exc})", fix="rerun the SPH solver") from exc
-    ok = np.isfinite(a["x"]) & np.isfinite(a["y"]) & np.isfinite(a["z"])
-    speed = np.sqrt(a["vx"] ** 2 + a["vy"] ** 2 + a["vz"] ** 2)
-    return {"x": a["x"][ok], "y": a["y"][ok], "z": a["z"][ok], "speed": speed[ok],
-            "time": time, "dx": dx}
+    fr = read_frame(path)
+    ok = np.isfinite(fr.x) & np.isfinite(fr.y) & np.isfinite(fr.z)
+    speed = np.sqrt(fr.vx ** 2 + fr.vy ** 2 + fr.vz ** 2)
+    return {"x": fr.x[ok], "y": fr.y[ok], "z": fr.z[ok], "speed": speed[ok], "time": fr.time,
+            "dx": fr.dx}
 
 
 def common_times(indexes: list[list[tuple[float, Path]]], tol: float = TIME_TOL) -> list[float]:

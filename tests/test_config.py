@@ -38,3 +38,31 @@ def test_unknown_top_level_key_and_wrong_type(root):
     config["dem"]["resolution"] = -1
     with pytest.raises(CCDError, match=r"cfg\.yaml: invalid value at dem\.resolution"):
         validate_config(config, "cfg.yaml")
+
+
+def test_solver_defaults_are_the_schemas(root):
+    """One truth for a default: every option that both the workflow schema and a solver's option
+    record define has the same default in both (the solver's record serves the command line, the
+    schema the workflow), so a run from the command line and one from the workflow agree."""
+    import dataclasses
+
+    import yaml
+
+    from solvers.ocm.storey import SolverOptions
+    from solvers.sph.params import SPHParams
+
+    def schema_defaults(name, *path):
+        props = yaml.safe_load((root / "workflow" / "schemas" / name).read_text())["properties"]
+        for key in path:
+            props = props[key]["properties"]
+        return {k: v["default"] for k, v in props.items() if "default" in v}
+
+    checked = 0
+    for record, defaults in ((SPHParams(), schema_defaults("sph.schema.yaml", "sph")),
+                             (SolverOptions(), schema_defaults("seismic.schema.yaml", "seismic",
+                                                               "solver"))):
+        for f in dataclasses.fields(record):
+            if f.name in defaults:
+                assert getattr(record, f.name) == defaults[f.name], (type(record).__name__, f.name)
+                checked += 1
+    assert checked >= 12

@@ -206,12 +206,15 @@ def cmd_run(a) -> int:
     if a.resume and a.restart:
         raise ValueError("--resume and --restart: give one (--restart names the checkpoint; "
                          "--resume looks for one in the work folder)")
-    digest = file_sha256(a.particles) if Path(a.particles).is_file() else None
+    domain = default_domain(rebalance_threshold=a.rebalance_threshold,
+                            boundary_weight=a.boundary_weight)
+    # the particle file's digest, read once (rank 0) and shared: every rank decides alike
+    digest = file_sha256(a.particles) if domain.rank == 0 and Path(a.particles).is_file() else None
+    if getattr(domain, "comm", None) is not None:
+        digest = domain.comm.bcast(digest, root=0)
     resume_from, resume_note = None, ""
     if a.resume:
         resume_from, resume_note = resumable(work, a.particles, digest)
-    domain = default_domain(rebalance_threshold=a.rebalance_threshold,
-                            boundary_weight=a.boundary_weight)
     setup_logging(work, a.quiet, append=bool(a.restart or resume_from), rank=domain.rank)
     log = logging.getLogger("solvers.sph")
     if resume_note:

@@ -177,15 +177,6 @@ def prepare_out(out: Path) -> None:
                          "writable folder") from None
 
 
-def _world_size() -> int:
-    """Ranks of MPI_COMM_WORLD when mpi4py is loaded (``python -m mpi4py -m solvers.sph``), else 1."""
-    if "mpi4py" not in sys.modules and "mpi4py.MPI" not in sys.modules:
-        return 1
-    from mpi4py import MPI  # noqa: PLC0415
-
-    return MPI.COMM_WORLD.Get_size()
-
-
 def cmd_run(a) -> int:
     from .boundaries import WallTable
     from .domain import default_domain
@@ -197,17 +188,17 @@ def cmd_run(a) -> int:
 
     from ..mpi_launch import check_world_size
 
-    check_world_size(_world_size(), a.ranks, "python -m solvers.sph")
-    out = Path(a.out)
-    work = Path(a.work) if a.work else out
-    prepare_out(out)
-    if work != out:
-        prepare_out(work)
     if a.resume and a.restart:
         raise ValueError("--resume and --restart: give one (--restart names the checkpoint; "
                          "--resume looks for one in the work folder)")
     domain = default_domain(rebalance_threshold=a.rebalance_threshold,
                             boundary_weight=a.boundary_weight)
+    check_world_size(domain.size, a.ranks, "python -m solvers.sph")
+    out = Path(a.out)
+    work = Path(a.work) if a.work else out
+    prepare_out(out)
+    if work != out:
+        prepare_out(work)
     # the particle file's digest, read once (rank 0) and shared: every rank decides alike
     digest = file_sha256(a.particles) if domain.rank == 0 and Path(a.particles).is_file() else None
     if getattr(domain, "comm", None) is not None:
@@ -251,17 +242,15 @@ def cmd_run(a) -> int:
             log.info("--resume: not resuming from %s (%s): starting afresh", ck,
                      differs[0] if differs else "--c0 auto here and there differ")
             resume_from = None
-    if a.restart or resume_from is not None:
-        if resume_from is not None:
-            ck, d, meta = resume_from
-            stored = SPHParams.from_dict(meta["params"])
-        else:
-            ck, d, meta = load_newest_checkpoint(a.restart, log)
-            stored = SPHParams.from_dict(meta["params"])
-            differs = option_differences(given, stored)
-            if differs:
-                raise ValueError(f"--restart {ck}: {differs[0]}; a restart continues with the "
-                                 "stored options -- fix: drop it")
+    if a.restart and resume_from is None:
+        resume_from = load_newest_checkpoint(a.restart, log)
+        differs = option_differences(given, SPHParams.from_dict(resume_from[2]["params"]))
+        if differs:
+            raise ValueError(f"--restart {resume_from[0]}: {differs[0]}; a restart continues with "
+                             "the stored options -- fix: drop it")
+    if resume_from is not None:
+        ck, d, meta = resume_from
+        stored = SPHParams.from_dict(meta["params"])
         if c0_auto and a.restart:
             raise ValueError("--c0 auto cannot be combined with --restart (c0 is stored)")
         arrays = {k[len("state_"):]: v for k, v in d.items() if k.startswith("state_")}

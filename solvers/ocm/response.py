@@ -111,9 +111,7 @@ def write_response(path, out: dict, attrs: dict) -> Path:
     if "members" in out:  # member-level model: one row per member of the lumped frames
         mem = out["members"]
         for k, (u, ln) in MEMBER_OUT.items():
-            arr = np.asarray(mem[k])
-            arr = arr.astype(np.int32) if arr.dtype.kind in "iu" else arr.astype(np.float64)
-            data[f"member_{k}"] = (("member",), arr, {"units": u, "long_name": ln})
+            data[f"member_{k}"] = (("member",), _cf_dtype(mem[k]), {"units": u, "long_name": ln})
     t_attrs = {"long_name": "time from the start of the ground-motion window", "axis": "T"}
     origin = json.loads(attrs.get("motion", "{}")).get("window_start_utc")
     if origin:  # the record states its absolute time (K-NET): a CF time coordinate

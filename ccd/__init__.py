@@ -11,15 +11,26 @@ Conventions: SI units, a projected CRS in metres (the scenario's ``crs``), z up.
 of solvers; scripts are the only place where CCD and solvers meet.
 """
 
-from ccd.errors import CCDError
-from ccd.crs import resolve_crs
-from ccd.layers import BUILDING_FIELDS, GRID_LAYERS, H_SOURCES
-from ccd.shape import BuildingLayer, read_buildings, write_buildings
-from ccd.grid import GridSpec, read_grid, write_grid
-from ccd.provenance import history_line, __version__
+import importlib
 
-__all__ = [
-    "CCDError", "resolve_crs", "BUILDING_FIELDS", "GRID_LAYERS", "H_SOURCES", "BuildingLayer",
-    "read_buildings", "write_buildings", "GridSpec", "read_grid", "write_grid", "history_line",
-    "__version__",
-]
+# The names below are loaded on first use (PEP 562), so that ``from ccd.errors import CCDError``
+# (the workflow's config check, parsed by every Snakemake start: twice per SLURM job) does not
+# import xarray and pandas.
+_EXPORTS = {
+    "CCDError": "ccd.errors", "resolve_crs": "ccd.crs", "BUILDING_FIELDS": "ccd.layers",
+    "GRID_LAYERS": "ccd.layers", "H_SOURCES": "ccd.layers", "BuildingLayer": "ccd.shape",
+    "read_buildings": "ccd.shape", "write_buildings": "ccd.shape", "GridSpec": "ccd.grid",
+    "read_grid": "ccd.grid", "write_grid": "ccd.grid", "history_line": "ccd.provenance",
+    "__version__": "ccd.provenance",
+}
+__all__ = list(_EXPORTS)
+
+
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        return getattr(importlib.import_module(_EXPORTS[name]), name)
+    raise AttributeError(f"module 'ccd' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(list(globals()) + __all__)

@@ -20,6 +20,10 @@ import yaml
 
 from ccd.errors import CCDError
 
+# libyaml's C loader where PyYAML has it (the wheels do): the schemas are read by every Snakemake
+# start, twice per SLURM job
+_SafeLoader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
 SCHEMA_DIR = Path(__file__).resolve().parent.parent / "workflow" / "schemas"
 
 
@@ -30,7 +34,7 @@ def load_schema(schema_dir: Path = SCHEMA_DIR) -> dict:
     if not files:
         raise CCDError(schema_dir, "no *.schema.yaml files found")
     for f in files:
-        part = yaml.safe_load(f.read_text())
+        part = yaml.load(f.read_text(), Loader=_SafeLoader)
         for key, sub in part.get("properties", {}).items():
             if key in merged["properties"]:
                 raise CCDError(f, f"top-level key {key!r} is defined by two schema files")

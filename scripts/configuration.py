@@ -137,3 +137,53 @@ def deep_update(base: dict, new: dict) -> dict:
         else:
             base[k] = v
     return base
+
+
+def check_files(paths: list[str]) -> dict:
+    """Read config files as ``snakemake --configfile A B ...`` would (config/config.yaml first, then
+    each in order, later keys winning) and validate the merged config. A file that is not YAML is
+    named with the line and column of the fault, which Snakemake's own loader does not give ("Config
+    file is not valid JSON or YAML")."""
+    merged: dict = {}
+    for p in paths:
+        path = Path(p)
+        try:
+            part = yaml.load(path.read_text(), Loader=_SafeLoader) or {}
+        except OSError as exc:
+            raise CCDError(path, f"cannot be read ({exc.strerror})", fix="check the path") from exc
+        except yaml.YAMLError as exc:
+            mark = getattr(exc, "problem_mark", None)
+            where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else None
+            problem = getattr(exc, "problem", None) or str(exc)
+            raise CCDError(path, f"not valid YAML ({problem})", record=where,
+                           fix="mind the indentation (spaces, no tabs) and close every [ { and quote"
+                           ) from exc
+        if not isinstance(part, dict):
+            raise CCDError(path, f"holds a {type(part).__name__}, not a mapping of config sections",
+                           fix="write `section: {key: value}` at the top level")
+        deep_update(merged, part)
+    return validate_config(merged, source=", ".join(paths), files=[Path(p) for p in paths])
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m scripts.configuration [FILE ...]``: check the config files of a run (defaults to
+    config/config.yaml; the repository's default config is always read first)."""
+    import argparse
+    import sys
+
+    ap = argparse.ArgumentParser(prog="python -m scripts.configuration", description=main.__doc__)
+    ap.add_argument("files", nargs="*", help="--configfile files, in the order given to snakemake")
+    args = ap.parse_args(argv)
+    default = str(SCHEMA_DIR.parent.parent / "config" / "config.yaml")
+    files = [default] + [f for f in args.files if Path(f).resolve() != Path(default).resolve()]
+    try:
+        check_files(files)
+    except CCDError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    print(f"ok: {', '.join(files)}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

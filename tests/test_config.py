@@ -1,6 +1,7 @@
 """Config schema: unknown keys rejected with the key and file named; defaults filled."""
 
 import copy
+from pathlib import Path
 
 import pytest
 import yaml
@@ -66,3 +67,28 @@ def test_solver_defaults_are_the_schemas(root):
                 assert getattr(record, f.name) == defaults[f.name], (type(record).__name__, f.name)
                 checked += 1
     assert checked >= 12
+
+
+def test_config_checker_names_the_file_and_line_of_malformed_yaml(tmp_path):
+    """Snakemake's loader says only "Config file is not valid JSON or YAML"; the project's checker
+    (README, troubleshooting) names the file, line and column, and validates the merged config."""
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parent.parent
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("# my city\nsph:\n  end_time: [1\n  cfl: 0.2\n")
+    res = subprocess.run([sys.executable, "-m", "scripts.configuration", str(bad)], cwd=root,
+                         capture_output=True, text=True, timeout=60)
+    assert res.returncode == 1
+    assert f"{bad}, line 4, column 6: not valid YAML" in res.stderr, res.stderr
+    wrong = tmp_path / "wrong.yaml"
+    wrong.write_text("sph:\n  end_time: 2.0\n  cfl: -1\n")
+    res = subprocess.run([sys.executable, "-m", "scripts.configuration",
+                          str(root / "config" / "scenarios" / "tiny.yaml"), str(wrong)], cwd=root,
+                         capture_output=True, text=True, timeout=60)
+    assert res.returncode == 1 and "wrong.yaml, line 3: invalid value at sph.cfl" in res.stderr, res.stderr
+    res = subprocess.run([sys.executable, "-m", "scripts.configuration",
+                          str(root / "config" / "scenarios" / "tiny.yaml")], cwd=root,
+                         capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0 and res.stdout.startswith("ok: "), res.stderr

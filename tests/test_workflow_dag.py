@@ -124,3 +124,32 @@ def test_mpi_rules_reserve_every_rank_and_fit_the_cores_given(root, tmp_path):
             assert f"NUMBA_NUM_THREADS=1 mpiexec -n {ranks} python" in ln, ln
             assert (f"{ranks} MPI rank(s) x 1 thread(s) under mpiexec (2 rank(s) asked for; {ranks} "
                     "core(s) reserved here)") in ln, ln
+
+
+def test_a_failing_mpi_rule_shows_the_solvers_error_on_the_console(root, tmp_path):
+    """An MPI solver writes to its log; when it fails the console shows that log (show-failed-logs
+    in both profiles), so the user sees the solver's message (file, line, fix), not only "check
+    log file(s)". A damaged K-NET record fails run_sra of the tiny scenario; nothing is left."""
+    import shutil
+
+    import yaml
+
+    work = tmp_path / "city"
+    work.mkdir()
+    shutil.copytree(root / "data", work / "data")
+    shutil.copy(root / "config" / "scenarios" / "tiny.yaml", work / "tiny.yaml")
+    record = work / "data" / "ground_motion" / "knet" / "AOM0051801241951.EW"
+    lines = record.read_text().splitlines()
+    first = lines[20].split()[0]
+    lines[20] = first + " x?y"
+    record.write_text("\n".join(lines) + "\n")
+    res = snakemake(root, "--directory", str(work), "--configfile", str(work / "tiny.yaml"),
+                    "--cores", "2", "results/tiny/seismic/response.nc", cwd=work)
+    assert res.returncode != 0
+    assert "Error in rule run_sra" in res.stderr
+    assert f"AOM0051801241951.EW, line 21: data line '{first} x?y' holds a non-integer count" \
+        in res.stderr, res.stderr[-3000:]
+    assert not (work / "results" / "tiny" / "seismic" / "response.nc").exists()
+    for profile in ("default", "slurm"):
+        cfg = yaml.safe_load((root / "profiles" / profile / "config.yaml").read_text())
+        assert cfg["show-failed-logs"] is True, profile

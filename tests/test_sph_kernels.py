@@ -146,13 +146,14 @@ def test_rates_match_brute_force(dim, dd):
     sim = Simulation(ParticleState.from_arrays(arrays), attrs, p)
     sim.use_threads(1)
     sim._sort()
-    ws = sim.ws
+    ws = sim.backend.ws
     for k in ("drho", "ax", "xsx"):  # stale values must be overwritten, skipped particles too
         ws.arrays[k][:] = np.nan
     sim._evaluate()
     s = sim.state
-    assert np.count_nonzero(sim._near_fluid == 0) > 0
-    skipped = (s.kind == 1) & (sim._near_fluid[ws.cell[:s.n]] == 0)
+    near = sim.backend.near_fluid
+    assert np.count_nonzero(near == 0) > 0
+    skipped = (s.kind == 1) & (near[ws.cell[:s.n]] == 0)
     assert np.count_nonzero(skipped) == far.shape[0]
     acc, drho, xs = _brute_rates(s, p, h, sim.sigma, 20.0, 1000.0, sim.gravity, DENSITY_DIFFUSION[dd])
     got = np.column_stack([ws.ax, ws.ay, ws.az])

@@ -47,6 +47,9 @@ PHYSICS = {  # CLI name -> (SPHParams field, type, help)
     "--cfl": ("cfl", float, "CFL number of the adaptive step and the fixed-step check (default 0.25)"),
     "--reach": ("reach", int, "cells per kernel support 2h, 1-3 (default 2)"),
     "--max-speed": ("max_speed", float, "stop when a fluid speed exceeds this, m/s (default c0)"),
+    # not physics, but an option of the run that travels with it (checkpoints, run_info.json)
+    "--backend": ("backend", str, "where the kernels run: cpu (default; numba on the host's "
+                                  "cores); solvers/sph/backends"),
 }
 
 

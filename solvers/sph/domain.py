@@ -1,20 +1,26 @@
-"""Where the distributed-memory decomposition plugs in (issue 7).
+"""Where the distributed-memory decomposition plugs in: the :class:`Domain` protocol.
 
 :class:`~solvers.sph.solver.Simulation` calls these hooks at fixed points of every step; a serial run
-uses :class:`SerialDomain`, whose hooks do nothing. A k-d tree decomposition implements the same
-interface:
+uses :class:`SerialDomain`, whose hooks do nothing. The k-d tree decomposition
+(:class:`~solvers.sph.mpi_domain.KDTreeDomain`) implements the same protocol:
 
 ``migrate(state)``                  after a step: hand own particles that left the subdomain to
                                     their new owner, drop halo copies, rebalance if needed
-``exchange_halos(state, refresh)``  before each rate evaluation: append (``refresh=False``, first
+``exchange_halos(state, refresh, order)``
+                                    before each rate evaluation: append (``refresh=False``, first
                                     evaluation of a step) or update in place (``refresh=True``, the
                                     predictor-corrector's second evaluation; same particles, same
-                                    slots) halo copies with ``halo == 1`` of the particles within
-                                    2h (+ skin) of this subdomain
+                                    slots, found again through ``order``, the permutation of the
+                                    solver's cell sort since the append) halo copies with
+                                    ``halo == 1`` of the particles within 2h (+ skin) of this
+                                    subdomain
 ``allreduce(values, op)``           global sum / max / min of a small float array
 ``gather(arrays)``                  arrays of every rank concatenated on the root (frames,
-                                    checkpoints); ``attach(sim)`` (optional) takes the rank's share
-                                    of the replicated initial state
+                                    checkpoints)
+``attach(sim)``                     at construction: take the rank's share of the replicated
+                                    initial state
+``first_message(msg)``              the message of the lowest rank that has one (collective)
+``rank``, ``size``, ``is_root``     this process and the number of them
 
 The solver sorts and searches neighbours over whatever particles a rank holds (own + halo), computes
 rates only for own particles and integrates only those, so nothing else changes with MPI.
@@ -22,7 +28,30 @@ rates only for own particles and integrates only those, so nothing else changes 
 
 from __future__ import annotations
 
+from typing import Protocol, runtime_checkable
+
 import numpy as np
+
+
+@runtime_checkable
+class Domain(Protocol):
+    rank: int
+    size: int
+
+    @property
+    def is_root(self) -> bool: ...
+
+    def attach(self, sim) -> None: ...
+
+    def migrate(self, state) -> None: ...
+
+    def exchange_halos(self, state, refresh: bool, order: np.ndarray | None = None) -> None: ...
+
+    def allreduce(self, values, op: str = "sum") -> np.ndarray: ...
+
+    def first_message(self, msg: str | None) -> str | None: ...
+
+    def gather(self, arrays: dict) -> dict | None: ...
 
 
 class SerialDomain:
@@ -35,10 +64,13 @@ class SerialDomain:
     def is_root(self) -> bool:
         return True
 
+    def attach(self, sim) -> None:
+        return None
+
     def migrate(self, state) -> None:
         return None
 
-    def exchange_halos(self, state, refresh: bool) -> None:
+    def exchange_halos(self, state, refresh: bool, order=None) -> None:
         return None
 
     def allreduce(self, values, op: str = "sum") -> np.ndarray:

@@ -210,7 +210,7 @@ class KDTreeDomain:
             return
         # 2h + skin, + the reach of the ghost points (mdbc) and wall points (loads) beyond their
         # boundary particle
-        self.radius = sim.cell_size * sim.params.reach + getattr(sim, "halo_extra", 0.0)
+        self.radius = sim.cell_size * sim.params.reach + sim.halo_extra
         s = sim.state
         n = self.allreduce([s.n, -s.n], "max")
         if int(n[0]) != -int(n[1]):
@@ -227,7 +227,7 @@ class KDTreeDomain:
     def _attach_restored(self, sim) -> None:
         d = self._restored
         self._restored = None
-        self.radius = sim.cell_size * sim.params.reach + getattr(sim, "halo_extra", 0.0)
+        self.radius = sim.cell_size * sim.params.reach + sim.halo_extra
         s = sim.state
         counts = np.asarray(d["domain_rank_counts"], np.int64)
         if int(counts.sum()) != s.n:
@@ -339,11 +339,11 @@ class KDTreeDomain:
             for k in PRIMARY:
                 setattr(state, k, np.ascontiguousarray(np.concatenate([getattr(state, k), new[k]])))
 
-    def exchange_halos(self, state, refresh: bool) -> None:
+    def exchange_halos(self, state, refresh: bool, order: np.ndarray | None = None) -> None:
         if not refresh:
             self._send_halos(state)
         else:
-            self._refresh_halos(state)
+            self._refresh_halos(state, order)
 
     def _send_halos(self, state) -> None:
         own = np.flatnonzero(state.halo == 0)
@@ -369,9 +369,10 @@ class KDTreeDomain:
         self._halo_slots = np.arange(self._halo_start, state.n)
         self._halo_pid = new["pid"]
 
-    def _inverse_sort(self, state) -> np.ndarray | None:
-        """Position after the solver's sort of the particle held at each index before it."""
-        perm = getattr(getattr(self.sim, "ws", None), "arrays", {}).get("perm")
+    @staticmethod
+    def _inverse_sort(state, perm) -> np.ndarray | None:
+        """Position after the solver's sort (``perm``: new[i] = old[perm[i]]) of the particle held
+        at each index before it; None when there is no usable permutation."""
         if perm is None or perm.shape[0] != state.n:
             return None
         inv = np.empty(state.n, np.int64)
@@ -388,8 +389,8 @@ class KDTreeDomain:
         pos = np.searchsorted(state.pid[order], pids)
         return order[pos]
 
-    def _refresh_halos(self, state) -> None:
-        inv = self._inverse_sort(state)
+    def _refresh_halos(self, state, order) -> None:
+        inv = self._inverse_sort(state, order)
         send_now = self._current(state, self._send_idx, self._send_pid, inv)
         rows = _pack(state, send_now, REFRESH_FIELDS)
         recv, _ = self._alltoallv(rows, self._send_counts, len(REFRESH_FIELDS))

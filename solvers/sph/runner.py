@@ -119,6 +119,7 @@ def run(sim, out_dir, opts: RunOptions, probes=None, restart: dict | None = None
 
     def write_frame():
         nonlocal frame_index, last_frame_step
+        sim.sync_host()  # a device backend copies the state to the host for frames, probes, loads
         frames.write(sim, frame_index, history=history)
         frame_index += 1
         last_frame_step = sim.step_count
@@ -146,6 +147,7 @@ def run(sim, out_dir, opts: RunOptions, probes=None, restart: dict | None = None
     def sample_probes():
         nonlocal next_probe
         if ptab is not None and sim.t >= next_probe - 1e-12:
+            sim.sync_host()
             row = probes.sample(sim)
             row["time"] = sim.t
             ptab.write(row)
@@ -158,6 +160,7 @@ def run(sim, out_dir, opts: RunOptions, probes=None, restart: dict | None = None
         due = (sim.t >= next_loads - 1e-12) if opts.loads_interval else (
             force or sim.step_count % opts.diag_every == 0)
         if due:
+            sim.sync_host()
             for row in loads.sample(sim):
                 ltab.write(row)
             if opts.loads_interval:

@@ -2,7 +2,7 @@
 
 One step (predictor-corrector, Monaghan 1989/1994, midpoint form, two rate evaluations)::
 
-    domain.migrate                         hook (issue 7): ownership changes, halos dropped
+    domain.migrate                         hook: ownership changes, halos dropped
     domain.exchange_halos(refresh=False)   hook: halo copies appended
     sort by cell                           counting sort; the cells serve both evaluations
     rates at t^n                           EOS (2.6), momentum (2.3), continuity (2.5), XSPH
@@ -17,6 +17,10 @@ Time-step conditions (Monaghan 1992, Morris et al. 1997): dt <= cfl h / (c_max +
 dt <= force_coef sqrt(h / a_max), dt <= visc_coef h^2 / nu, with c_max = c0 (rho_max/rho0)^((gamma-1)/2).
 The cells are (2h + skin) / reach wide; the half-step motion must stay within skin/2 (checked), so a
 pair closer than 2h at the predicted positions is always found from the sorted ones.
+
+The method lives here; the arrays the kernels work on and the kernels themselves belong to a backend
+(:mod:`solvers.sph.backends`, ``SPHParams.backend``), the decomposition to a domain
+(:class:`~solvers.sph.domain.Domain`).
 """
 
 from __future__ import annotations
@@ -24,21 +28,19 @@ from __future__ import annotations
 import logging
 import math
 
-import numba
 import numpy as np
 
-from . import boundaries as B
 from . import kernels as K
 from . import physics as P
+from .backends import make_backend
 from .boundaries import BOUNDARY_METHODS, WallTable
-from .domain import SerialDomain
+from .domain import Domain, SerialDomain
 from .params import DENSITY_DIFFUSION, MDBC_EXTRAPOLATION, SPHParams, estimate_c0
 from .particle_file import REBUILD_FIX
-from .state import ParticleState, Workspace
+from .state import ParticleState
 
 log = logging.getLogger("solvers.sph")
 PARALLEL_MIN = 20000  # particles from which threads pay off
-PARALLEL_CHUNK = 8  # blocks of 64 particles per dynamic chunk of the rate loop
 _NO_ORDER = np.zeros(0, np.int32)
 
 
@@ -58,7 +60,10 @@ class Simulation:
         self.walls = walls
         self.attrs = dict(attrs)
         self.params = params or SPHParams()
-        self.domain = domain or SerialDomain()
+        self.domain: Domain = domain or SerialDomain()
+        if not isinstance(self.domain, Domain):
+            raise TypeError(f"{type(self.domain).__name__} does not implement the Domain protocol "
+                            "(solvers.sph.domain)")
         self.source = source
         a = self.attrs
         self.dim = int(a["dim"])
@@ -88,6 +93,11 @@ class Simulation:
                                        p.xsph_eps, p.alpha, self.dd_mode, p.delta, p.gamma,
                                        dbc=self.boundary_mode == BOUNDARY_METHODS["dbc"],
                                        wall_viscosity=p.wall_viscosity)
+        self.backend = make_backend(
+            p.backend, consts=self.consts, rho0=self.rho0, b_coef=self.b_coef, gamma=p.gamma,
+            reach=p.reach, boundary_mode=self.boundary_mode,
+            mdbc_extrapolation=MDBC_EXTRAPOLATION[p.mdbc_extrapolation],
+            rho_floor_b=self.rho_floor_b, dim=self.dim)
         # MPI: halos wide enough for the ghost points (mdbc) and the wall points of the loads
         self.halo_extra = 0.0
         if walls is not None:
@@ -111,15 +121,12 @@ class Simulation:
         self.dt_last = float("nan")
         self.removed = 0
         self.removed_mass = 0.0
-        self.ws = Workspace()
         self.grid = None
+        self.grid_origin = None
         self._cells_valid = False
-        self._cell_start = np.zeros(0, np.int32)
-        self._fluid_before = np.zeros(0, np.int32)
-        self._near_fluid = np.zeros(0, np.uint8)
-        attach = getattr(self.domain, "attach", None)
-        if attach is not None:  # the domain takes its share of the (replicated) particles
-            attach(self)
+        self._perm = None  # the last sort's permutation (the MPI halo refresh finds its slots by it)
+        self.domain.attach(self)  # the domain takes its share of the (replicated) particles
+        self.backend.from_host(self.state)
 
     def use_threads(self, threads: int | None = None) -> int:
         """Set the numba threads for this process: ``threads`` (at most ``NUMBA_NUM_THREADS``); when
@@ -199,12 +206,19 @@ class Simulation:
         """Halo copies of the current (end-of-step) state, for samplers that read halo particles
         (the loads); the copies held after a step are those of the half step. Collective under
         MPI; nothing to do in a serial run."""
-        if getattr(self.domain, "size", 1) == 1:
+        if self.domain.size == 1:
             return
         s = self.state
+        self.backend.to_host(s)
         s.keep(s.halo == 0)
         self.domain.exchange_halos(s, refresh=False)
+        self.backend.from_host(s)
         self._cells_valid = False
+
+    def sync_host(self) -> ParticleState:
+        """The state with its host arrays current (frames, checkpoints, probes, loads)."""
+        self.backend.to_host(self.state)
+        return self.state
 
     def sample_cells(self):
         """Cells in which the probes and loads find particles: ``(order, cell_start, (ncx, ncy,
@@ -213,42 +227,26 @@ class Simulation:
         current positions without reordering the state (``order``: the particles in cell order;
         empty when the state itself is in cell order)."""
         if self.grid is not None and self._cells_valid:
-            return _NO_ORDER, self._cell_start, self.grid, self.grid_origin, self.cell_size
-        s = self.state
-        origin, (ncx, ncy, ncz) = self._grid_now()
-        ncells = ncx * ncy * ncz
-        cell = np.empty(s.n, np.int32)
-        order = np.empty(s.n, np.int32)
-        start = np.zeros(ncells + 1, np.int32)
-        K.cell_indices(s.x, s.y, s.z, origin[0], origin[1], origin[2], 1.0 / self.cell_size, ncx,
-                       ncy, ncz, cell)
-        K.counting_sort(cell, s.kind, ncells, order, start, np.zeros(ncells + 1, np.int32))
-        return order, start, (ncx, ncy, ncz), origin, self.cell_size
+            return _NO_ORDER, self.backend.cells(), self.grid, self.grid_origin, self.cell_size
+        origin, counts = self._grid_now()
+        order, start = self.backend.cell_order(self.state, origin, counts, 1.0 / self.cell_size)
+        return order, start, counts, origin, self.cell_size
 
     def _sort(self) -> None:
-        s = self.state
-        n = s.n
-        self.ws.ensure(n)
-        cs = self.cell_size
-        origin, (ncx, ncy, ncz) = self._grid_now()
-        ncells = ncx * ncy * ncz
-        if self._cell_start.shape[0] != ncells + 1:
-            self._cell_start = np.zeros(ncells + 1, np.int32)
-            self._fluid_before = np.zeros(ncells + 1, np.int32)
-            self._near_fluid = np.zeros(ncells, np.uint8)
-        ws = self.ws
-        K.cell_indices(s.x, s.y, s.z, origin[0], origin[1], origin[2], 1.0 / cs, ncx, ncy, ncz,
-                       ws.cell)
-        K.counting_sort(ws.cell, s.kind, ncells, ws.perm, self._cell_start, self._fluid_before)
-        K.mark_fluid_neighbourhood(self._fluid_before, ncx, ncy, ncz, self.params.reach,
-                                   self._near_fluid)
-        ws.arrays["buf"] = s.permute(ws.perm, ws.buf)
-        # same positions, now in cell order: recomputing is cheaper than a second gather buffer
-        K.cell_indices(s.x, s.y, s.z, origin[0], origin[1], origin[2], 1.0 / cs, ncx, ncy, ncz,
-                       ws.cell)
-        self.grid = (ncx, ncy, ncz)
+        origin, counts = self._grid_now()
+        self._perm = self.backend.sort(self.state, origin, counts, 1.0 / self.cell_size)
+        self.grid = counts
         self.grid_origin = origin
         self._cells_valid = True
+
+    def _refresh_halos(self) -> None:
+        """The halo copies updated in place to the current state of their owners (collective)."""
+        if self.domain.size == 1:
+            return
+        s = self.state
+        self.backend.to_host(s)
+        self.domain.exchange_halos(s, refresh=True, order=self._perm)
+        self.backend.from_host(s)
 
     # ------------------------------------------------------------------ rates
     def _set_boundary(self) -> None:
@@ -256,42 +254,18 @@ class Simulation:
         then the halo copies refreshed so that every rank sees them."""
         if self.boundary_mode == BOUNDARY_METHODS["dbc"]:
             return
-        s, w = self.state, self.walls
-        ncx, ncy, ncz = self.grid
-        o = self.grid_origin
-        if self.boundary_mode == BOUNDARY_METHODS["adami"]:
-            self.mdbc_fallbacks = B.adami_densities(
-                s.x, s.y, s.z, s.rho, s.mass, s.kind, s.halo, self._cell_start,
-                self._fluid_before, self._near_fluid, ncx, ncy, ncz, o[0], o[1], o[2],
-                1.0 / self.cell_size, self.params.reach, self.consts, self.rho_floor_b)
-            self.domain.exchange_halos(s, refresh=True)
-            return
-        if w is None:
-            return
-        self.mdbc_fallbacks = B.mdbc_densities(
-            s.x, s.y, s.z, s.rho, s.mass, s.kind, s.halo, s.pid, w.slot, w.wall, self._cell_start,
-            self._fluid_before, self._near_fluid, ncx, ncy, ncz, o[0], o[1], o[2],
-            1.0 / self.cell_size, self.params.reach, self.consts, self.dim == 2,
-            MDBC_EXTRAPOLATION[self.params.mdbc_extrapolation], self.rho_floor_b)
-        self.domain.exchange_halos(s, refresh=True)
+        if self.boundary_mode == BOUNDARY_METHODS["mdbc"] and self.walls is None:
+            return  # no boundary particles (checked at construction)
+        self.mdbc_fallbacks = self.backend.boundary_densities(self.state, self.walls)
+        self._refresh_halos()
 
     def _evaluate(self) -> None:
-        s, ws, p = self.state, self.ws, self.params
-        K.tait_pr2(s.rho, self.rho0, self.b_coef, p.gamma, ws.pr2)
-        ncx, ncy, ncz = self.grid
-        # dynamic chunks of 8 blocks (512 particles): a thread that the OS preempts, or that got
-        # the expensive fluid blocks, no longer holds the others up at the end of the loop
-        prev = numba.set_parallel_chunksize(PARALLEL_CHUNK)
-        K.compute_rates(s.x, s.y, s.z, s.vx, s.vy, s.vz, s.rho, ws.pr2, s.mass, s.kind, s.halo,
-                        ws.cell, self._cell_start, self._fluid_before, self._near_fluid,
-                        ncx, ncy, ncz, p.reach, self.consts,
-                        ws.ax, ws.ay, ws.az, ws.drho, ws.xsx, ws.xsy, ws.xsz)
-        numba.set_parallel_chunksize(prev)
+        self.backend.rates(self.state)
 
     def dt_limits(self) -> dict:
         """The three time-step limits (s) at the current rates (global over ranks)."""
-        s, ws, p = self.state, self.ws, self.params
-        v2, a2, rmax = K.step_limits(s.vx, s.vy, s.vz, s.rho, ws.ax, ws.ay, ws.az, s.kind, s.halo)
+        p = self.params
+        v2, a2, rmax = self.backend.step_limits(self.state)
         v2, a2, rmax = self.domain.allreduce([v2, a2, rmax], "max")
         vmax = math.sqrt(v2)
         amax = math.sqrt(a2)
@@ -318,31 +292,27 @@ class Simulation:
     def step(self) -> float:
         """Advance one time step; returns dt. Raises :class:`SPHError` on a blow-up."""
         s = self.state
-        self.domain.migrate(s)
-        self.domain.exchange_halos(s, refresh=False)
+        if self.domain.size > 1:
+            self.backend.to_host(s)
+            self.domain.migrate(s)
+            self.domain.exchange_halos(s, refresh=False)
+            self.backend.from_host(s)
         self._sort()
-        s = self.state
-        ws = self.ws
         self._set_boundary()
         self._evaluate()
         dt = self._choose_dt()
-        d2 = K.predictor(dt, s.x, s.y, s.z, s.vx, s.vy, s.vz, s.rho, s.kind, s.halo,
-                         ws.x0, ws.y0, ws.z0, ws.vx0, ws.vy0, ws.vz0, ws.rho0,
-                         ws.ax, ws.ay, ws.az, ws.drho, ws.xsx, ws.xsy, ws.xsz, self.rho_floor_b)
+        d2 = self.backend.predictor(s, dt)
         d2 = float(self.domain.allreduce([d2], "max")[0])
         if 2.0 * math.sqrt(d2) > self.params.skin * self.h:
-            own = (s.kind == K.FLUID) & (s.halo == 0)
-            disp = np.where(own, (s.x - ws.x0) ** 2 + (s.y - ws.y0) ** 2 + (s.z - ws.z0) ** 2, 0.0)
-            i = int(np.argmax(disp))
+            self.backend.to_host(s)
+            i = self.backend.largest_half_step_move(s)
             raise SPHError(f"step {self.step_count}, t={self.t:.6g} s: fluid particle "
                            f"{int(s.pid[i])} at {fmt_pos(s, i)} m moved {math.sqrt(d2):.3g} m in half "
                            f"a step, more than half the cell skin ({0.5 * self.params.skin * self.h:.3g}"
                            " m) -- fix: a smaller dt or cfl")
-        self.domain.exchange_halos(s, refresh=True)
+        self._refresh_halos()
         self._evaluate()
-        K.corrector(dt, s.x, s.y, s.z, s.vx, s.vy, s.vz, s.rho, s.kind, s.halo,
-                    ws.x0, ws.y0, ws.z0, ws.vx0, ws.vy0, ws.vz0, ws.rho0,
-                    ws.ax, ws.ay, ws.az, ws.drho, ws.xsx, ws.xsy, ws.xsz, self.rho_floor_b)
+        self.backend.corrector(s, dt)
         self.t += dt
         self.step_count += 1
         self.dt_last = dt
@@ -352,12 +322,10 @@ class Simulation:
 
     def _remove_outside(self) -> None:
         s = self.state
-        flag = np.empty(s.n, np.int8)
-        lo, hi = self.box_lo, self.box_hi
-        cnt = K.outside_box(s.x, s.y, s.z, s.kind, s.halo, lo[0], lo[1], lo[2], hi[0], hi[1], hi[2],
-                            flag)
-        if cnt:
-            out = flag.astype(bool)
+        out = self.backend.outside_box(s, self.box_lo, self.box_hi)
+        if out is not None:
+            self.backend.to_host(s)
+            cnt = int(np.count_nonzero(out))
             first = int(np.flatnonzero(out)[0])
             if self.removed == 0:
                 log.info("step %d, t=%.6g s: first fluid particle leaves the domain box (pid %d at "
@@ -366,20 +334,21 @@ class Simulation:
             self.removed += cnt
             self.removed_mass += float(s.mass[out].sum())
             s.keep(~out)
+            self.backend.from_host(s)
             self._cells_valid = False
 
     def check(self) -> None:
         """Stop on NaN, runaway speed or density outside the band (message: step, particle, where)."""
         s = self.state
         lo, hi = self.params.rho_band
-        i = K.first_bad(s.x, s.y, s.z, s.vx, s.vy, s.vz, s.rho, s.kind, s.halo,
-                        self.max_speed ** 2, lo * self.rho0, hi * self.rho0)
+        i = self.backend.first_bad(s, self.max_speed ** 2, lo * self.rho0, hi * self.rho0)
         # collective: every rank stops together, all with the message of the first failing rank
         anybad = self.domain.allreduce([1.0 if i >= 0 else 0.0], "max")[0] > 0
         if not anybad:
             return
         msg = None
         if i >= 0:
+            self.backend.to_host(s)
             kind = "fluid" if s.kind[i] == K.FLUID else "boundary"
             vals = np.array([s.x[i], s.y[i], s.z[i], s.vx[i], s.vy[i], s.vz[i], s.rho[i]])
             speed = math.sqrt(s.vx[i] ** 2 + s.vy[i] ** 2 + s.vz[i] ** 2)
@@ -393,15 +362,13 @@ class Simulation:
             msg = (f"step {self.step_count}, t={self.t:.6g} s: {kind} particle {int(s.pid[i])} "
                    f"at {fmt_pos(s, i)} m has {what} -- the run is unstable; fix: a smaller dt "
                    "or cfl, a larger c0, or check the particle file near that point")
-        share = getattr(self.domain, "first_message", None)
-        if share is not None:
-            msg = share(msg)
+        msg = self.domain.first_message(msg)
         raise SPHError(msg or f"step {self.step_count}: another rank stopped the run")
 
     # ------------------------------------------------------------------ diagnostics
     def diagnostics(self) -> dict:
         s = self.state
-        ke, v2, m, cnt = K.fluid_sums(s.vx, s.vy, s.vz, s.mass, s.kind, s.halo)
+        ke, v2, m, cnt = self.backend.fluid_sums(s)
         ke, m, cnt, rem, rem_m = self.domain.allreduce(
             [ke, m, cnt, self.removed, self.removed_mass], "sum")
         v2 = float(self.domain.allreduce([v2], "max")[0])
@@ -410,11 +377,11 @@ class Simulation:
                 "fluid_mass": float(m), "removed": int(rem), "removed_mass": float(rem_m)}
 
     def pressure(self) -> np.ndarray:
-        return K.tait_pressure(self.state.rho, self.rho0, self.b_coef, self.params.gamma)
+        return self.backend.pressure(self.state)
 
     # ------------------------------------------------------------------ checkpoint state
     def checkpoint_dict(self) -> dict:
-        d = {f"state_{k}": v for k, v in self.state.arrays().items()}
+        d = {f"state_{k}": v for k, v in self.sync_host().arrays().items()}
         if self.walls is not None:
             d.update(self.walls.checkpoint_dict())
         rem, rem_m = self.domain.allreduce([self.removed, self.removed_mass], "sum")  # all ranks
@@ -428,7 +395,7 @@ class Simulation:
         self.dt_last = float(d["dt_last"])
         self.removed = int(d["removed"])
         self.removed_mass = float(d["removed_mass"])
-        if getattr(self.domain, "rank", 0) != 0:  # MPI: the stored totals count once, on rank 0
+        if self.domain.rank != 0:  # MPI: the stored totals count once, on rank 0
             self.removed, self.removed_mass = 0, 0.0
 
 

@@ -46,7 +46,7 @@ def sph_options(cfg):
             f"--wall-viscosity {cfg['wall_viscosity']}",
             f"--density-diffusion {cfg['density_diffusion']}", f"--delta {cfg['delta']}",
             f"--boundary {cfg['boundary']}", f"--mdbc-extrapolation {cfg['mdbc_extrapolation']}",
-            f"--interpolation {cfg['interpolation']}",
+            f"--interpolation {cfg['interpolation']}", f"--backend {cfg['backend']}",
             f"--checkpoint-minutes {cfg['checkpoint_minutes']}"]
     if cfg["loads_interval"] is not None:
         opts.append(f"--loads-interval {cfg['loads_interval']}")

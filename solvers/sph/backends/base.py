@@ -1,0 +1,68 @@
+"""The protocol every SPH backend implements (the seam between the method and the machine).
+
+Conventions: SI units, z up. ``state`` is the rank's :class:`~solvers.sph.state.ParticleState` (own
+particles then halo copies, ``halo == 1``). A backend may keep the arrays elsewhere (a device) between
+calls; ``state``'s host arrays are current only after :meth:`Backend.to_host`, and host-side changes
+(halo exchange, removal, restart) are announced with :meth:`Backend.from_host`. Rates are computed
+for own particles only; halo copies are read, never integrated.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+
+@runtime_checkable
+class Backend(Protocol):
+    name: str
+
+    def from_host(self, state) -> None:
+        """The host arrays of ``state`` changed (start, halos appended or refreshed, removal)."""
+
+    def to_host(self, state) -> None:
+        """Make the host arrays of ``state`` current (frames, checkpoints, probes, loads, halos)."""
+
+    def sort(self, state, origin: np.ndarray, counts: tuple, inv_cell: float) -> np.ndarray:
+        """Reorder ``state`` by cell (cells of size 1/inv_cell from ``origin``, ``counts`` cells per
+        axis) and keep the cells for both evaluations of the step; return the permutation
+        (``new[i] = old[perm[i]]``), which the MPI domain uses to find its halo slots again."""
+
+    def cells(self) -> np.ndarray:
+        """``cell_start`` of the last sort (particles of cell c: ``cell_start[c]:cell_start[c+1]``)."""
+
+    def cell_order(self, state, origin, counts, inv_cell) -> tuple[np.ndarray, np.ndarray]:
+        """``(order, cell_start)`` of the current positions without reordering ``state``."""
+
+    def boundary_densities(self, state, walls) -> int:
+        """The wall treatment's boundary densities at the current state (mdbc, adami); the count of
+        boundary particles that fell back to rho0 (no fluid within reach)."""
+
+    def rates(self, state) -> None:
+        """Accelerations, density rates and XSPH velocities of the own particles."""
+
+    def step_limits(self, state) -> tuple[float, float, float]:
+        """(max v^2, max |a|^2, max fluid density) over own particles, for the time-step limits."""
+
+    def predictor(self, state, dt: float) -> float:
+        """Half step from t^n with the rates at t^n (state saved); the largest squared motion."""
+
+    def largest_half_step_move(self, state) -> int:
+        """Index of the own fluid particle that moved most in the last predictor."""
+
+    def corrector(self, state, dt: float) -> None:
+        """Full step from the saved t^n state with the rates at t^n + dt/2."""
+
+    def outside_box(self, state, lo: np.ndarray, hi: np.ndarray) -> np.ndarray | None:
+        """Mask of own fluid particles outside the box [lo, hi]; None when there are none."""
+
+    def first_bad(self, state, vmax2: float, rho_lo: float, rho_hi: float) -> int:
+        """Index of the first own particle with a non-finite value, a speed^2 above ``vmax2`` or a
+        density outside [rho_lo, rho_hi]; -1 when none."""
+
+    def fluid_sums(self, state) -> tuple[float, float, float, float]:
+        """(kinetic energy, max v^2, mass, count) of the own fluid particles."""
+
+    def pressure(self, state) -> np.ndarray:
+        """Tait pressure (Pa) of every particle held, on the host."""

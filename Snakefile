@@ -18,6 +18,12 @@ FIGURES = os.path.join(RESULTS, "figures")
 LOGS = os.path.join("logs", config["scenario"])
 BENCH = os.path.join("benchmarks", "out", config["scenario"])
 SHAPE_EXT = (".shp", ".shx", ".dbf", ".prj", ".cpg", ".provenance.json", ".gpkg")
+# The tsunami cases, here only: the city as built, and after the seismic stage's arrow (iv)
+CASES = ("intact", "damaged")
+
+
+wildcard_constraints:
+    case="|".join(CASES),
 
 
 include: "workflow/rules/common.smk"

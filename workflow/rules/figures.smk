@@ -3,7 +3,6 @@
 # an animation per case, and Table 3.1, the building damage and the flow around each building as
 # pages of the report. Captions: workflow/report/*.rst; `snakemake --report report.html` after a run.
 
-FIGURE_CASES = ("intact", "damaged")
 FLOW_KEYS = ("n_snapshots", "snapshot_times", "speed_max", "closeup", "panel_size", "max_points")
 
 SPH_FRAMES = os.path.join(TSUNAMI, "{case}", "sph", "frames")   # rule run_sph's frames folder
@@ -50,8 +49,6 @@ rule animate_flow:
         os.path.join(LOGS, "animate_flow_{case}.log"),
     benchmark:
         os.path.join(BENCH, "animate_flow_{case}.tsv")
-    wildcard_constraints:
-        case="intact|damaged",
     params:
         animation=config["figures"]["animation"],
         speed_max=config["figures"]["speed_max"],
@@ -152,8 +149,6 @@ rule table_building_flow:
                labels={"case": "{case}", "figure": "building table"}),
     log:
         os.path.join(LOGS, "table_building_flow_{case}.log"),
-    wildcard_constraints:
-        case="intact|damaged",
     params:
         what="csv",
         title=lambda wc: f"Maximum flow depth and speed around each building ({wc.case} case)",
@@ -212,8 +207,6 @@ rule table_building_loads:
                labels={"case": "{case}", "figure": "load table"}),
     log:
         os.path.join(LOGS, "table_building_loads_{case}.log"),
-    wildcard_constraints:
-        case="intact|damaged",
     params:
         what="csv",
         title=lambda wc: f"Tsunami load on each building ({wc.case} case): SPH and design estimate",
@@ -227,7 +220,7 @@ rule table_layers:
     """The catalogue of every CCD layer of the run (file, kind, variables with units) for the report."""
     input:
         os.path.join(CCD, "elevation.nc"),
-        expand(os.path.join(CCD, "buildings_{case}.{ext}"), case=FIGURE_CASES, ext=("shp", "nc")),
+        expand(os.path.join(CCD, "buildings_{case}.{ext}"), case=CASES, ext=("shp", "nc")),
         rules.products.input,
     output:
         report(os.path.join(FIGURES, "ccd_layers.html"), caption="../report/ccd_layers.rst",
@@ -252,9 +245,9 @@ rule figures:
         rules.plot_gauges.output,
         rules.table_particles.output,
         rules.table_building_damage.output,
-        expand(os.path.join(FIGURES, "flow_{case}.{ext}"), case=FIGURE_CASES, ext=("gif", "html")),
-        expand(os.path.join(FIGURES, "building_flow_{case}.html"), case=FIGURE_CASES),
+        expand(os.path.join(FIGURES, "flow_{case}.{ext}"), case=CASES, ext=("gif", "html")),
+        expand(os.path.join(FIGURES, "building_flow_{case}.html"), case=CASES),
         rules.plot_building_loads.output,
-        expand(os.path.join(FIGURES, "building_loads_{case}.html"), case=FIGURE_CASES),
+        expand(os.path.join(FIGURES, "building_loads_{case}.html"), case=CASES),
         expand(os.path.join(FIGURES, "{fig}_{case}.png"), fig=("tsunami_domain", "particle_model"),
-               case=FIGURE_CASES),
+               case=CASES),

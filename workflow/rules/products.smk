@@ -1,7 +1,6 @@
 # Products: the SPH results of each case back into the CCD (issue 6, item 3). Method and conventions:
 # the docstrings of scripts/map_inundation.py, scripts/extract_gauges.py, scripts/compare_cases.py.
 
-PRODUCT_CASES = ("intact", "damaged")
 
 
 rule map_inundation:
@@ -20,8 +19,6 @@ rule map_inundation:
         os.path.join(LOGS, "map_inundation_{case}.log"),
     benchmark:
         os.path.join(BENCH, "map_inundation_{case}.tsv")
-    wildcard_constraints:
-        case="intact|damaged",
     params:
         wet_threshold=config["products"]["wet_threshold"],
         bin_size=config["products"]["bin_size"],
@@ -48,8 +45,6 @@ rule extract_gauges:
         os.path.join(LOGS, "extract_gauges_{case}.log"),
     benchmark:
         os.path.join(BENCH, "extract_gauges_{case}.tsv")
-    wildcard_constraints:
-        case="intact|damaged",
     params:
         gauges=config["products"]["gauges"],
         time_origin=config["products"]["time_origin"],
@@ -95,8 +90,6 @@ rule building_loads:
         os.path.join(LOGS, "building_loads_{case}.log"),
     benchmark:
         os.path.join(BENCH, "building_loads_{case}.tsv")
-    wildcard_constraints:
-        case="intact|damaged",
     params:
         rho=config["tsunami"]["rho0"],
         drag_coefficient=config["products"]["drag_coefficient"],
@@ -129,8 +122,8 @@ rule export_geotiff:
     north-up cloud-optimised GeoTIFFs for GIS users, one per variable."""
     input:
         os.path.join(CCD, "elevation.nc"),
-        expand(os.path.join(CCD, "buildings_{case}.nc"), case=PRODUCT_CASES),
-        expand(os.path.join(CCD, "inundation_{case}.nc"), case=PRODUCT_CASES),
+        expand(os.path.join(CCD, "buildings_{case}.nc"), case=CASES),
+        expand(os.path.join(CCD, "inundation_{case}.nc"), case=CASES),
         os.path.join(CCD, "inundation_difference.nc"),
     output:
         directory(os.path.join(RESULTS, "gis")),
@@ -147,11 +140,11 @@ rule export_geotiff:
 rule products:
     """Every CCD product of the SPH results: both cases' layers, building tables, gauges, difference."""
     input:
-        expand(os.path.join(CCD, "inundation_{case}.nc"), case=PRODUCT_CASES),
-        expand(os.path.join(CCD, "inundation_buildings_{case}.csv"), case=PRODUCT_CASES),
-        expand(os.path.join(CCD, "gauges_{case}.{ext}"), case=PRODUCT_CASES, ext=("csv", "nc")),
+        expand(os.path.join(CCD, "inundation_{case}.nc"), case=CASES),
+        expand(os.path.join(CCD, "inundation_buildings_{case}.csv"), case=CASES),
+        expand(os.path.join(CCD, "gauges_{case}.{ext}"), case=CASES, ext=("csv", "nc")),
         os.path.join(CCD, "inundation_difference.nc"),
-        expand(os.path.join(RESULTS, "products", "building_loads_{case}.nc"), case=PRODUCT_CASES),
-        expand(os.path.join(CCD, "building_loads_{case}.shp"), case=PRODUCT_CASES),
+        expand(os.path.join(RESULTS, "products", "building_loads_{case}.nc"), case=CASES),
+        expand(os.path.join(CCD, "building_loads_{case}.shp"), case=CASES),
         os.path.join(CCD, "building_loads_difference.csv"),
         rules.export_geotiff.output,

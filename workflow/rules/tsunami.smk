@@ -2,12 +2,7 @@
 # GRID -> particles on the lattice vertices. Each runs once per case: `intact` (the city as built)
 # and `damaged` (after the seismic stage's arrow iv writes buildings_damaged.shp).
 
-wildcard_constraints:
-    case="intact|damaged",
-
 TSUNAMI = os.path.join(RESULTS, "tsunami")
-# The cases: the city as built, and after the seismic stage's arrow (iv).
-TSUNAMI_CASES = ["intact", "damaged"]
 
 
 rule rasterise_buildings:
@@ -80,7 +75,7 @@ rule render_tsunami_setup:
 rule tsunami_setup:
     """The SPH input of every case with its particle counts and pictures."""
     input:
-        expand(os.path.join(TSUNAMI, "{case}", "particles.nc"), case=TSUNAMI_CASES),
-        expand(os.path.join(TSUNAMI, "{case}", "particle_counts.csv"), case=TSUNAMI_CASES),
-        expand(os.path.join(FIGURES, "tsunami_domain_{case}.png"), case=TSUNAMI_CASES),
-        expand(os.path.join(FIGURES, "particle_model_{case}.png"), case=TSUNAMI_CASES),
+        expand(os.path.join(TSUNAMI, "{case}", "particles.nc"), case=CASES),
+        expand(os.path.join(TSUNAMI, "{case}", "particle_counts.csv"), case=CASES),
+        expand(os.path.join(FIGURES, "tsunami_domain_{case}.png"), case=CASES),
+        expand(os.path.join(FIGURES, "particle_model_{case}.png"), case=CASES),

@@ -319,3 +319,38 @@ def test_ogr_reader_names_a_broken_file(tmp_path):
     bad.write_bytes(b"not a geopackage")
     with pytest.raises(CCDError, match=r"broken\.gpkg: GDAL cannot open it as a vector source.*fix"):
         read_sources([{"path": str(bad)}])
+
+
+def test_shapefile_and_geojson_read_through_gdal_keep_ids_encoding_and_crs(tmp_path):
+    """Shapefile and GeoJSON go through GDAL (pyogrio) like every OGR source; what their own
+    readers gave stays: GeoJSON feature ids (integer and string) as source ids, the legacy crs
+    member, a shapefile's code page from its .cpg (1252), doubles from the .dbf."""
+    import json
+
+    import shapefile
+
+    ring = [[382300.0, 6354500.0], [382310.0, 6354500.0], [382310.0, 6354510.0],
+            [382300.0, 6354510.0], [382300.0, 6354500.0]]
+    doc = {"type": "FeatureCollection",
+           "crs": {"type": "name", "properties": {"name": "EPSG:32756"}},
+           "features": [{"type": "Feature", "id": 17, "properties": {"levels": 2},
+                         "geometry": {"type": "Polygon", "coordinates": [ring]}},
+                        {"type": "Feature", "id": "b-2", "properties": {},
+                         "geometry": {"type": "Polygon", "coordinates": [ring]}}]}
+    (tmp_path / "i.geojson").write_text(json.dumps(doc))
+    fp = read_footprints(tmp_path / "i.geojson")
+    assert list(fp.src_id) == ["17", "b-2"] and fp.storeys.tolist() == [2, 0]
+    assert fp.crs.to_epsg() == 32756
+    with shapefile.Writer(str(tmp_path / "c.shp"), shapeType=shapefile.POLYGON,
+                          encoding="cp1252") as w:
+        w.field("NAME", "C", size=20)
+        w.field("HEIGHT", "F", size=12, decimal=3)
+        w.poly([ring[::-1]])
+        w.record("Café Müller", 6.5)
+    (tmp_path / "c.cpg").write_text("1252")
+    from pyproj import CRS
+
+    (tmp_path / "c.prj").write_text(CRS.from_epsg(32756).to_wkt("WKT1_ESRI"))
+    fp = read_footprints(tmp_path / "c.shp", fields={"id": "NAME"})
+    assert list(fp.src_id) == ["Café Müller"] and fp.height.tolist() == [6.5]
+    assert fp.crs.to_epsg() == 32756

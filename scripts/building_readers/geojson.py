@@ -1,4 +1,4 @@
-"""GeoJSON footprints (RFC 7946).
+"""GeoJSON footprints (RFC 7946), read through GDAL (pyogrio).
 
 A FeatureCollection, a single Feature or a bare geometry. Coordinates are lon/lat (OGC:CRS84) per
 RFC 7946 unless the file carries a legacy ``crs`` member (GeoJSON 2008) or the source names a
@@ -14,7 +14,7 @@ import logging
 from ccd.errors import CCDError
 
 from . import register_reader
-from ._base import FootprintBuilder, resolve_fields, source_crs, table_attributes
+from .ogr import read_ogr
 
 log = logging.getLogger(__name__)
 
@@ -36,7 +36,9 @@ def _declared_crs(doc, path):
 
 @register_reader("geojson", extensions=(".geojson", ".json"))
 def read_geojson(path, *, crs=None, fields=None):
-    """Read the polygon features of a GeoJSON file."""
+    """Read the polygon features of a GeoJSON file through GDAL (:mod:`.ogr`), after the checks GDAL
+    does not make with a line and column: JSON syntax, UTF-8, a GeoJSON object, a crs member that
+    can be understood."""
     try:
         with open(path, encoding="utf-8") as f:
             doc = json.load(f)
@@ -55,41 +57,14 @@ def read_geojson(path, *, crs=None, fields=None):
     elif doc["type"] == "Feature":
         features = [doc]
     else:
-        features = [{"type": "Feature", "geometry": doc, "properties": {}}]
-    names = sorted({k for f in features if isinstance(f, dict)
-                    for k in (f.get("properties") or {})})
-    cols = resolve_fields(path, names, fields)
-    b = FootprintBuilder(path)
+        features = [{"type": "Feature", "geometry": doc}]
     for i, feat in enumerate(features):
-        record = f"feature {i}"
         if not isinstance(feat, dict):
-            raise CCDError(path, "a feature is not an object", record=record)
-        props = dict(feat.get("properties") or {})
-        if cols["id"] is None and feat.get("id") is not None:
-            props["_feature_id"] = feat["id"]
-            src_id, height, storeys, btype = table_attributes(props, {**cols, "id": "_feature_id"}, i)
-        else:
-            src_id, height, storeys, btype = table_attributes(props, cols, i)
-        geom = feat.get("geometry")
-        gtype = geom.get("type") if isinstance(geom, dict) else None
-        if gtype == "Polygon":
-            polys = [geom.get("coordinates")]
-        elif gtype == "MultiPolygon":
-            polys = geom.get("coordinates")
-        else:
-            b.reject(record, src_id, f"geometry {gtype or 'null'} is not a (multi)polygon")
-            continue
-        try:
-            parts = [[[tuple(map(float, pt[:2])) for pt in ring] for ring in poly if ring]
-                     for poly in polys if poly]
-        except (TypeError, ValueError, IndexError) as exc:
-            raise CCDError(path, f"bad coordinates ({exc})", record=record,
-                           fix="each position must be [x, y] numbers") from exc
-        if not parts:
-            b.reject(record, src_id, "empty geometry")
-            continue
-        b.add(parts, src_id, record, height, storeys, btype)
+            raise CCDError(path, "a feature is not an object", record=f"feature {i}")
     declared = _declared_crs(doc, path)
+    # RFC 7946: WGS 84 longitude, latitude, unless a legacy crs member (GeoJSON 2008) or the config
+    # says otherwise (GDAL reports EPSG:4326 for both the default and an explicit CRS84)
     if declared is None and not crs:
-        declared = "OGC:CRS84"  # RFC 7946: WGS 84 longitude, latitude
-    return b.finish(source_crs(path, declared, crs, log))
+        declared = "OGC:CRS84"
+    return read_ogr(path, crs=crs, fields=fields, declared_crs=declared,
+                    feature_ids=[feat.get("id") for feat in features])

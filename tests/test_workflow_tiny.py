@@ -166,8 +166,7 @@ def test_slurm_cluster_runs_the_tiny_scenario_like_a_local_run(tiny_run, tmp_pat
                "--profile", str(root / "profiles" / "slurm"),
                "--default-resources", "slurm_account=test", "slurm_partition=test",
                "runtime=30", "mem_mb_per_cpu=1000",
-               "--slurm-keep-successful-logs", "--slurm-init-seconds-before-status-checks", "2",
-               "--seconds-between-status-checks", "3", "--latency-wait", "10"]
+               "--slurm-keep-successful-logs", "--latency-wait", "10"]
         res = subprocess.run(cmd, cwd=work, env=env, capture_output=True, text=True, timeout=1800)
         assert res.returncode == 0, (res.stdout[-4000:], res.stderr[-4000:])
         # every planned job went through sbatch (the plugin keeps one log per SLURM job)

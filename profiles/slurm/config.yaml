@@ -25,6 +25,11 @@ printshellcmds: true
 show-failed-logs: true
 rerun-incomplete: true
 slurm-status-command: squeue
+# First job-status query this many seconds after a submission or a finished job; the plugin then
+# waits 10 s longer after every query that finds nothing finished (at most 180 s). Its default, 40 s,
+# adds 40-60 s to every level of the DAG (the tiny scenario on a 2-core node: 615 s instead of 371 s); one squeue every 5 s
+# while jobs finish is a light load, but raise it where the site asks for fewer queries.
+slurm-init-seconds-before-status-checks: 5
 default-resources:
   slurm_account: "CHANGE_ME"
   slurm_partition: "CHANGE_ME"

@@ -85,7 +85,7 @@ def test_the_method_steps_only_through_its_backend(recording):
         o = np.argsort(s.pid)
         results[name] = np.concatenate([getattr(s, k)[o] for k in ("x", "z", "vx", "vz", "rho")])
         if name == "recording":
-            per_step = ["sort", "boundary_densities", "rates", "step_limits", "predictor", "rates",
+            per_step = ["bounds", "sort", "boundary_densities", "rates", "step_limits", "predictor", "rates",
                         "corrector", "outside_box", "first_bad"]
             assert recording.calls == per_step * 5, recording.calls[:12]
             recording.calls = []

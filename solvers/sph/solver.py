@@ -186,10 +186,8 @@ class Simulation:
     # ------------------------------------------------------------------ cells
     def _grid_now(self):
         """(origin, (ncx, ncy, ncz)) of the cell grid over the particles held now."""
-        s = self.state
         cs = self.cell_size
-        lo = np.array([s.x.min(), s.y.min(), s.z.min()])
-        hi = np.array([s.x.max(), s.y.max(), s.z.max()])
+        lo, hi = self.backend.bounds(self.state)
         # snap the origin to a grid anchored at the domain box so cells do not drift step to step
         origin = self.box_lo + np.floor((lo - self.box_lo) / cs) * cs
         counts = np.floor((hi - origin) / cs).astype(np.int64) + 1

@@ -24,6 +24,9 @@ class Backend(Protocol):
     def to_host(self, state) -> None:
         """Make the host arrays of ``state`` current (frames, checkpoints, probes, loads, halos)."""
 
+    def bounds(self, state) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper corners (m) of the box of every particle held, for the cell grid."""
+
     def sort(self, state, origin: np.ndarray, counts: tuple, inv_cell: float) -> np.ndarray:
         """Reorder ``state`` by cell (cells of size 1/inv_cell from ``origin``, ``counts`` cells per
         axis) and keep the cells for both evaluations of the step; return the permutation

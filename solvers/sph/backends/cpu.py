@@ -56,6 +56,11 @@ class CPUBackend:
         return None
 
     # ------------------------------------------------------------------ cells
+    def bounds(self, state):
+        s = state
+        return (np.array([s.x.min(), s.y.min(), s.z.min()]),
+                np.array([s.x.max(), s.y.max(), s.z.max()]))
+
     def sort(self, state, origin, counts, inv_cell) -> np.ndarray:
         s, ws = state, self.ws
         ws.ensure(s.n)

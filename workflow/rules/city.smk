@@ -52,6 +52,8 @@ rule render_city:
                category="2.2 City model", subcategory="Fig. 3.1: city model"),
     log:
         os.path.join(LOGS, "render_city.log"),
+    benchmark:
+        os.path.join(BENCH, "render_city.tsv")
     params:
         vertical_exaggeration=1.0,
     conda:

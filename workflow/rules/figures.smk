@@ -71,6 +71,8 @@ rule plot_inundation_maps:
                category="3.2 Tsunami", subcategory="Inundation (results back into CCD)"),
     log:
         os.path.join(LOGS, "plot_inundation_maps.log"),
+    benchmark:
+        os.path.join(BENCH, "plot_inundation_maps.tsv")
     params:
         what="maps",
     conda:
@@ -92,6 +94,8 @@ rule plot_inundation_difference:
                category="3.2 Tsunami", subcategory="Inundation (results back into CCD)"),
     log:
         os.path.join(LOGS, "plot_inundation_difference.log"),
+    benchmark:
+        os.path.join(BENCH, "plot_inundation_difference.tsv")
     params:
         what="difference",
     conda:
@@ -110,6 +114,8 @@ rule plot_gauges:
                category="3.2 Tsunami", subcategory="Gauges"),
     log:
         os.path.join(LOGS, "plot_gauges.log"),
+    benchmark:
+        os.path.join(BENCH, "plot_gauges.tsv")
     params:
         what="gauges",
     conda:
@@ -129,6 +135,8 @@ rule table_particles:
                labels={"case": "intact and damaged"}),
     log:
         os.path.join(LOGS, "table_particles.log"),
+    benchmark:
+        os.path.join(BENCH, "table_particles.tsv")
     params:
         what="particles",
         tsunami=config["tsunami"],
@@ -149,6 +157,8 @@ rule table_building_flow:
                labels={"case": "{case}", "figure": "building table"}),
     log:
         os.path.join(LOGS, "table_building_flow_{case}.log"),
+    benchmark:
+        os.path.join(BENCH, "table_building_flow_{case}.tsv")
     params:
         what="csv",
         title=lambda wc: f"Maximum flow depth and speed around each building ({wc.case} case)",
@@ -167,6 +177,8 @@ rule table_building_damage:
                category="3.1 Seismic response", subcategory="Building damage table"),
     log:
         os.path.join(LOGS, "table_building_damage.log"),
+    benchmark:
+        os.path.join(BENCH, "table_building_damage.tsv")
     params:
         what="csv",
         title="Seismic damage of each building (drift angles, collapse, heights and areas before and after)",
@@ -207,6 +219,8 @@ rule table_building_loads:
                labels={"case": "{case}", "figure": "load table"}),
     log:
         os.path.join(LOGS, "table_building_loads_{case}.log"),
+    benchmark:
+        os.path.join(BENCH, "table_building_loads_{case}.tsv")
     params:
         what="csv",
         title=lambda wc: f"Tsunami load on each building ({wc.case} case): SPH and design estimate",

@@ -98,6 +98,8 @@ rule plot_seismic:
                                 category="3.1 Seismic response", subcategory="Figs. 3.2, 3.3: deformation"),
     log:
         os.path.join(LOGS, "plot_seismic.log"),
+    benchmark:
+        os.path.join(BENCH, "plot_seismic.tsv")
     params:
         threshold=config["seismic"]["damage"]["drift_threshold"],
         magnification=config["seismic"]["plots"]["magnification"],

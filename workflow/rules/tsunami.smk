@@ -64,6 +64,8 @@ rule render_tsunami_setup:
                          subcategory="Particle model", labels={"case": "{case}"}),
     log:
         os.path.join(LOGS, "render_tsunami_setup_{case}.log"),
+    benchmark:
+        os.path.join(BENCH, "render_tsunami_setup_{case}.tsv")
     params:
         max_points=400_000,
     conda:

@@ -153,3 +153,15 @@ def test_a_failing_mpi_rule_shows_the_solvers_error_on_the_console(root, tmp_pat
     for profile in ("default", "slurm"):
         cfg = yaml.safe_load((root / "profiles" / profile / "config.yaml").read_text())
         assert cfg["show-failed-logs"] is True, profile
+
+
+def test_every_rule_that_runs_something_is_benchmarked(root):
+    """`benchmark:` on every rule with a script, shell or run block (aggregate rules have none), so
+    that benchmarks/out/<scenario>/ times the whole DAG."""
+    missing = []
+    for f in sorted((root / "workflow" / "rules").glob("*.smk")):
+        for block in re.split(r"\n(?=rule \w+:)", f.read_text()):
+            m = re.match(r"rule (\w+):", block)
+            if m and re.search(r"^\s+(script|shell|run):", block, re.M) and "benchmark:" not in block:
+                missing.append(f"{f.name}: {m.group(1)}")
+    assert not missing, missing

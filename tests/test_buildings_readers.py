@@ -354,3 +354,25 @@ def test_shapefile_and_geojson_read_through_gdal_keep_ids_encoding_and_crs(tmp_p
     fp = read_footprints(tmp_path / "c.shp", fields={"id": "NAME"})
     assert list(fp.src_id) == ["Café Müller"] and fp.height.tolist() == [6.5]
     assert fp.crs.to_epsg() == 32756
+
+
+def test_geometries_geos_refuses_are_read_raw_or_rejected(tmp_path):
+    """GEOS will not build an unclosed ring or a one-point line; the first is read from the WKB as
+    written (the cleaner closes it later; here inside a MultiPolygon), the second rejected like any
+    non-polygon, with the feature named."""
+    ring = [[382300.0, 6354500.0], [382310.0, 6354500.0], [382310.0, 6354510.0],
+            [382300.0, 6354510.0]]                                   # not closed
+    closed = [[382320.0, 6354500.0], [382330.0, 6354500.0], [382330.0, 6354510.0],
+              [382320.0, 6354500.0]]
+    f = write_geojson(tmp_path / "raw.geojson", [
+        {"type": "Feature", "properties": {"id": "m"},
+         "geometry": {"type": "MultiPolygon", "coordinates": [[ring], [closed]]}},
+        {"type": "Feature", "properties": {"id": "l"},
+         "geometry": {"type": "LineString", "coordinates": [[382300.0, 6354500.0]]}},
+    ])
+    fp = read_footprints(f)
+    assert list(fp.src_id) == ["m"] and np.diff(fp.geom_offsets).tolist() == [2]
+    first = fp.coords[fp.ring_offsets[fp.part_offsets[0]]:fp.ring_offsets[fp.part_offsets[0] + 1]]
+    assert first.shape[0] == 4  # as written: the cleaner closes it
+    rejected = [m for i, k, m in fp.events if k == "rejected"]
+    assert len(rejected) == 1 and "feature 1" in rejected[0], rejected

@@ -26,7 +26,8 @@ _FROM_GDAL = object()  # read_ogr: the layers' CRS as GDAL reports it
 def _wkb_rings(buf: bytes, path, record):
     """The rings of a (multi)polygon WKB as written, [[exterior, hole, ...], ...] of (x, y) tuples,
     for geometries GEOS refuses to build (an unclosed ring, as hand-edited GeoJSON has them): the
-    cleaner closes and logs them like any other source's. ISO and EWKB type codes, Z/M dropped."""
+    cleaner closes and logs them like any other source's. ISO and EWKB type codes, Z/M dropped.
+    None for a geometry of another type (rejected by the caller like any non-polygon)."""
     def parse(pos):
         order = "<" if buf[pos] == 1 else ">"
         code = struct.unpack_from(order + "I", buf, pos + 1)[0]
@@ -55,10 +56,12 @@ def _wkb_rings(buf: bytes, path, record):
                 sub, pos = parse(pos)
                 parts += sub
             return parts, pos
-        raise CCDError(path, f"geometry type {base} is not a (multi)polygon", record=record)
+        raise TypeError(base)
 
     try:
         return parse(0)[0]
+    except TypeError:
+        return None
     except (struct.error, ValueError, IndexError) as exc:
         raise CCDError(path, f"unreadable geometry ({exc})", record=record,
                        fix="repair or re-export the file") from exc
@@ -115,8 +118,11 @@ def read_ogr(path, *, crs=None, fields=None, declared_crs=_FROM_GDAL, feature_id
             else:
                 src_id, height, storeys, btype = table_attributes(props, cols, i)
             if g is None and wkb[i] is not None:
-                b.add(_wkb_rings(bytes(wkb[i]), path, record), src_id, record, height, storeys,
-                      btype)
+                rings = _wkb_rings(bytes(wkb[i]), path, record)
+                if rings is None:
+                    b.reject(record, src_id, "geometry is neither valid nor a (multi)polygon")
+                else:
+                    b.add(rings, src_id, record, height, storeys, btype)
                 continue
             gtype = g.geom_type if g is not None else None
             if gtype not in ("Polygon", "MultiPolygon") or g.is_empty:

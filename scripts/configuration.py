@@ -118,13 +118,26 @@ def validate_config(config: dict, source: str = "config", schema: dict | None = 
     return config
 
 
+def read_yaml(path: Path):
+    """A YAML file's content ({} when empty); a file that cannot be read or is not YAML is a
+    :class:`CCDError` naming the file and the line and column of the fault."""
+    try:
+        return yaml.load(path.read_text(), Loader=_SafeLoader) or {}
+    except OSError as exc:
+        raise CCDError(path, f"cannot be read ({exc.strerror})", fix="check the path") from exc
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else None
+        problem = getattr(exc, "problem", None) or str(exc)
+        raise CCDError(path, f"not valid YAML ({problem})", record=where,
+                       fix="mind the indentation (spaces, no tabs) and close every [ { and quote"
+                       ) from exc
+
+
 def load_config(path, overrides: dict | None = None) -> dict:
     """Read a YAML config file, apply ``overrides`` (deep-merged) and validate it."""
     path = Path(path)
-    try:
-        config = yaml.safe_load(path.read_text()) or {}
-    except yaml.YAMLError as exc:
-        raise CCDError(path, f"not valid YAML ({exc})") from exc
+    config = read_yaml(path)
     if overrides:
         deep_update(config, overrides)
     return validate_config(config, source=str(path))
@@ -147,17 +160,7 @@ def check_files(paths: list[str]) -> dict:
     merged: dict = {}
     for p in paths:
         path = Path(p)
-        try:
-            part = yaml.load(path.read_text(), Loader=_SafeLoader) or {}
-        except OSError as exc:
-            raise CCDError(path, f"cannot be read ({exc.strerror})", fix="check the path") from exc
-        except yaml.YAMLError as exc:
-            mark = getattr(exc, "problem_mark", None)
-            where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else None
-            problem = getattr(exc, "problem", None) or str(exc)
-            raise CCDError(path, f"not valid YAML ({problem})", record=where,
-                           fix="mind the indentation (spaces, no tabs) and close every [ { and quote"
-                           ) from exc
+        part = read_yaml(path)
         if not isinstance(part, dict):
             raise CCDError(path, f"holds a {type(part).__name__}, not a mapping of config sections",
                            fix="write `section: {key: value}` at the top level")

@@ -28,7 +28,8 @@ def _check_complete(path) -> None:
         if not path.with_suffix(side).exists():
             raise CCDError(path, f"cannot open the shapefile: its {side} is missing",
                            fix=f"copy the {side} beside the .shp (a shapefile is several files)")
-    data = path.read_bytes()[:100]
+    with open(path, "rb") as f:
+        data = f.read(100)
     if len(data) < 100 or struct.unpack(">i", data[:4])[0] != 9994:
         raise CCDError(path, "cannot open the shapefile: no shapefile header",
                        fix=f"{_TRUNCATED_FIX}, or it is not a shapefile")
@@ -38,7 +39,8 @@ def _check_complete(path) -> None:
         raise CCDError(path, f"cannot read it: {have} bytes of the {want} its header gives",
                        fix=_TRUNCATED_FIX)
     dbf = path.with_suffix(".dbf")
-    head = dbf.read_bytes()[:32]
+    with open(dbf, "rb") as f:
+        head = f.read(32)
     if len(head) < 12:
         raise CCDError(path, f"cannot read its .dbf: {len(head)} bytes, shorter than a header",
                        fix=_TRUNCATED_FIX)

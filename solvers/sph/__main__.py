@@ -204,8 +204,7 @@ def cmd_run(a) -> int:
         prepare_out(work)
     # the particle file's digest, read once (rank 0) and shared: every rank decides alike
     digest = file_sha256(a.particles) if domain.rank == 0 and Path(a.particles).is_file() else None
-    if getattr(domain, "comm", None) is not None:
-        digest = domain.comm.bcast(digest, root=0)
+    digest = domain.broadcast(digest)
     resume_from, resume_note = None, ""
     if a.resume:
         resume_from, resume_note = resumable(work, a.particles, digest)
@@ -282,9 +281,7 @@ def cmd_run(a) -> int:
         log.info("t=%.6g s is already at or past --end-time %.6g s: nothing to do", sim.t, opts.end_time)
     info = run(sim, work, opts, probes=probes, restart=restart, history=history)
     if work != out and info is not None and info.get("t_end", 0.0) >= opts.end_time * (1 - 1e-12):
-        comm = getattr(domain, "comm", None)
-        if comm is not None:
-            comm.Barrier()  # every rank has closed its files
+        domain.barrier()  # every rank has closed its files
         if domain.rank == 0:
             move_run(work, out)
             log.info("moved the finished run from %s to %s", work, out)

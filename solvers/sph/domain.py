@@ -20,6 +20,7 @@ uses :class:`SerialDomain`, whose hooks do nothing. The k-d tree decomposition
 ``attach(sim)``                     at construction: take the rank's share of the replicated
                                     initial state
 ``first_message(msg)``              the message of the lowest rank that has one (collective)
+``broadcast(obj)``, ``barrier()``    rank 0's object on every rank; wait for every rank
 ``rank``, ``size``, ``is_root``     this process and the number of them
 
 The solver sorts and searches neighbours over whatever particles a rank holds (own + halo), computes
@@ -53,6 +54,10 @@ class Domain(Protocol):
 
     def gather(self, arrays: dict) -> dict | None: ...
 
+    def broadcast(self, obj): ...
+
+    def barrier(self) -> None: ...
+
 
 class SerialDomain:
     """One process holds every particle: no halos, no migration, reductions are the identity."""
@@ -85,6 +90,13 @@ class SerialDomain:
     def gather(self, arrays: dict) -> dict:
         """Arrays of every rank concatenated on the root (here: the arrays themselves)."""
         return arrays
+
+    def broadcast(self, obj):
+        """Rank 0's ``obj`` on every rank (here: ``obj``)."""
+        return obj
+
+    def barrier(self) -> None:
+        return None
 
 
 def default_domain(rebalance_threshold: float = 1.1, boundary_weight: float = 0.0):

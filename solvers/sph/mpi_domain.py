@@ -166,6 +166,13 @@ class KDTreeDomain:
         self.comm_seconds += time.perf_counter() - t0
         return out
 
+    def broadcast(self, obj):
+        """Rank 0's ``obj`` on every rank (collective)."""
+        return self.comm.bcast(obj, root=0)
+
+    def barrier(self) -> None:
+        self.comm.Barrier()
+
     def first_message(self, msg: str | None) -> str | None:
         """The message of the lowest rank that has one, prefixed with that rank (collective)."""
         msgs = self.comm.allgather(msg)

@@ -68,7 +68,7 @@ def run(sim, out_dir, opts: RunOptions, probes=None, restart: dict | None = None
     out.mkdir(parents=True, exist_ok=True)
     t_restart = sim.t if restart else None
     # MPI: every rank computes (the reductions are collective), the root alone writes files
-    root = getattr(sim.domain, "is_root", True)
+    root = sim.domain.is_root
     table = CsvTable if root else _NullTable
     frames = FrameWriter(out, vtk=opts.vtk, attrs={"source": sim.source})
     diag = table(out / "diagnostics.csv", DIAG_COLUMNS, restart_time=t_restart,
@@ -234,13 +234,13 @@ def run(sim, out_dir, opts: RunOptions, probes=None, restart: dict | None = None
     except Exception as exc:
         status = f"failed: {exc}"
         # a failure of one rank alone (not a collective SPHError) must not enter a collective
-        collective = isinstance(exc, SPHError) or getattr(sim.domain, "size", 1) == 1
+        collective = isinstance(exc, SPHError) or sim.domain.size == 1
         raise
     finally:
         wall = time.monotonic() - wall0
         if status == "completed" or collective:
             d = sim.diagnostics()
-            if getattr(sim.domain, "size", 1) > 1:  # particles of all ranks (own, no halos)
+            if sim.domain.size > 1:  # particles of all ranks (own, no halos)
                 n_particles = int(sim.domain.allreduce(
                     [np.count_nonzero(sim.state.halo == 0)], "sum")[0])
         else:
@@ -290,6 +290,6 @@ def _progress(sim, end, dwall, dsteps, dt_sim):
     eta_s = time.strftime("%H:%M:%S", time.gmtime(eta)) if np.isfinite(eta) and eta < 8.6e6 else "?"
     # progress is rank 0's alone (not collective): under MPI it counts rank 0's own particles
     own = int(np.count_nonzero(sim.state.halo == 0))
-    count = f"n={own}" if getattr(sim.domain, "size", 1) == 1 else f"rank 0 owns {own}"
+    count = f"n={own}" if sim.domain.size == 1 else f"rank 0 owns {own}"
     log.info("[%s] t=%.5g/%.5g s  step %d  dt=%.3g s  %.1f steps/s  ETA %s  %s removed=%d",
              bar, sim.t, end, sim.step_count, sim.dt_last, rate, eta_s, count, sim.removed)

@@ -64,8 +64,8 @@ def test_a_domain_without_the_protocol_is_refused():
 
 
 def test_unknown_backend_is_refused_with_the_choices():
-    with pytest.raises(ValueError, match=r"backend='cuda': choose one of \['cpu'\]"):
-        SPHParams(backend="cuda")
+    with pytest.raises(ValueError, match=r"backend='metal': choose one of \['cpu', 'cuda'\]"):
+        SPHParams(backend="metal")
     with pytest.raises(ValueError, match="not known: choose one of"):
         BK.make_backend("nope")
 

@@ -49,7 +49,10 @@ PHYSICS = {  # CLI name -> (SPHParams field, type, help)
     "--max-speed": ("max_speed", float, "stop when a fluid speed exceeds this, m/s (default c0)"),
     # not physics, but an option of the run that travels with it (checkpoints, run_info.json)
     "--backend": ("backend", str, "where the kernels run: cpu (default; numba on the host's "
-                                  "cores); solvers/sph/backends"),
+                                  "cores) | cuda (numba-cuda, one GPU per rank); "
+                                  "solvers/sph/backends"),
+    "--precision": ("precision", str, "floats of the particle state: double (default) | single "
+                                      "(cuda only)"),
 }
 
 

@@ -101,128 +101,180 @@ class WallTable:
         return float(np.sqrt(self.wall[:, 0] ** 2 + self.wall[:, 1] ** 2).max())
 
 
+@njit(inline="always")
+def mdbc_target(i, x, y, z, rho, mass, kind, pid, slot, wall, cell_start, fluid_before, near_fluid,
+                ncx, ncy, ncz, ox, oy, oz, inv_cs, reach, C, is2d, extrapolation, rho_min, A):
+    """The mDBC density of boundary particle ``i`` (module docstring): ``(changed, rho_b,
+    fallback)``; ``changed`` is False for a particle without a wall point (its density is left),
+    ``fallback`` 1 when the ghost took the Shepard value. ``A``: a 4 x 5 scratch matrix (the CPU
+    loop's per block, a GPU thread's local array). Shared by both backends' loops."""
+    s = slot[pid[i]]
+    if s < 0:
+        return False, 0.0, 0
+    wx = wall[s, 0]
+    wy = wall[s, 1]
+    wz = wall[s, 2]
+    if wx == 0.0 and wy == 0.0 and wz == 0.0:
+        return False, 0.0, 0
+    inv_h = C.inv_h
+    nd = 3 if is2d else 4
+    gx = x[i] + 2.0 * wx
+    gy = y[i] + 2.0 * wy
+    gz = z[i] + 2.0 * wz
+    ix = min(max(int(math.floor((gx - ox) * inv_cs)), 0), ncx - 1)
+    iy = min(max(int(math.floor((gy - oy) * inv_cs)), 0), ncy - 1)
+    iz = min(max(int(math.floor((gz - oz) * inv_cs)), 0), ncz - 1)
+    if near_fluid[(iz * ncy + iy) * ncx + ix] == 0:
+        return True, max(C.rho0, rho_min), 0
+    for r in range(4):
+        for k in range(5):
+            A[r, k] = 0.0
+    x_lo = max(ix - reach, 0)
+    x_hi = min(ix + reach, ncx - 1)
+    for kz in range(max(iz - reach, 0), min(iz + reach, ncz - 1) + 1):
+        for ky in range(max(iy - reach, 0), min(iy + reach, ncy - 1) + 1):
+            base = (kz * ncy + ky) * ncx
+            if fluid_before[base + x_hi + 1] == fluid_before[base + x_lo]:
+                continue
+            for j in range(cell_start[base + x_lo], cell_start[base + x_hi + 1]):
+                if kind[j] != FLUID:
+                    continue
+                # dr = (x_j - x_g) / h; grad W at the ghost, times h: -F dr h^2
+                drx = (x[j] - gx) * inv_h
+                dry = (y[j] - gy) * inv_h
+                drz = (z[j] - gz) * inv_h
+                q2 = drx * drx + dry * dry + drz * drz
+                if q2 >= 4.0:
+                    continue
+                q = math.sqrt(q2)
+                w = C.sigma * P.cubic_w(q)
+                fq = C.sigma * P.cubic_dwdq(q) / q if q > 0.0 else 0.0
+                mj = mass[j]
+                vj = mj / rho[j]
+                vw = vj * w
+                # h grad_g W = -(dW/dq / q) dr  (dr points from the ghost to j)
+                gwx = -fq * drx
+                gwy = -fq * dry
+                gwz = -fq * drz
+                A[0, 0] += vw
+                A[0, 1] += vw * drx
+                A[0, nd] += mj * w
+                A[1, 0] += vj * gwx
+                A[1, 1] += vj * gwx * drx
+                A[1, nd] += mj * gwx
+                if is2d:
+                    A[0, 2] += vw * drz
+                    A[1, 2] += vj * gwx * drz
+                    A[2, 0] += vj * gwz
+                    A[2, 1] += vj * gwz * drx
+                    A[2, 2] += vj * gwz * drz
+                    A[2, nd] += mj * gwz
+                else:
+                    A[0, 2] += vw * dry
+                    A[0, 3] += vw * drz
+                    A[1, 2] += vj * gwx * dry
+                    A[1, 3] += vj * gwx * drz
+                    A[2, 0] += vj * gwy
+                    A[2, 1] += vj * gwy * drx
+                    A[2, 2] += vj * gwy * dry
+                    A[2, 3] += vj * gwy * drz
+                    A[2, nd] += mj * gwy
+                    A[3, 0] += vj * gwz
+                    A[3, 1] += vj * gwz * drx
+                    A[3, 2] += vj * gwz * dry
+                    A[3, 3] += vj * gwz * drz
+                    A[3, nd] += mj * gwz
+    phi = A[0, 0]
+    if phi <= 0.0:
+        return True, max(C.rho0, rho_min), 0
+    shepard = A[0, nd] / phi
+    ok = False
+    if phi >= MDBC_MIN_KERNEL_SUM:
+        det = P.gauss_solve(A, nd)
+        ok = det >= MDBC_MIN_DETERMINANT
+    if not ok:
+        return True, max(shepard, C.rho0, rho_min), 1
+    rho_g = A[0, nd]
+    # the solution's gradient rows are h grad rho; x_b - x_g = -2 wall
+    if is2d:
+        dgrad = -2.0 * (A[1, nd] * wx + A[2, nd] * wz) * inv_h
+    else:
+        dgrad = -2.0 * (A[1, nd] * wx + A[2, nd] * wy + A[3, nd] * wz) * inv_h
+    if extrapolation == 0:
+        rb = rho_g + dgrad
+    else:
+        pg = P.tait_pressure(rho_g, C.inv_rho0, C.b_coef, C.gamma)
+        pb = pg - 2.0 * C.rho0 * (C.gx * wx + C.gy * wy + C.gz * wz)
+        rb = P.tait_density(pb, C.rho0, C.b_coef, C.gamma)
+    return True, max(rb, rho_min), 0
+
+
 @njit(cache=True, parallel=True, fastmath=FASTMATH)
 def mdbc_densities(x, y, z, rho, mass, kind, halo, pid, slot, wall, cell_start, fluid_before,
                    near_fluid, ncx, ncy, ncz, ox, oy, oz, inv_cs, reach, C, is2d, extrapolation,
                    rho_min):
-    """Set the density of every own boundary particle from its ghost point (module docstring).
+    """Set the density of every own boundary particle from its ghost point (module docstring,
+    :func:`mdbc_target`).
 
     Cells: the grid of the last sort (origin ``o*``, 1/cell size ``inv_cs``), sums over the fluid
     particles in the cells within ``reach`` of the ghost's. Returns the number of ghosts that fell
     back to the Shepard value (diagnostics)."""
     n = x.shape[0]
     nblocks = (n + BLOCK - 1) // BLOCK
-    h = C.h
-    inv_h = C.inv_h
-    nd = 3 if is2d else 4
     fallback = np.zeros(nblocks, np.int64)
     for b in prange(nblocks):
         A = np.empty((4, 5))
         for i in range(b * BLOCK, min(n, (b + 1) * BLOCK)):
             if halo[i] != 0 or kind[i] == FLUID:
                 continue
-            s = slot[pid[i]]
-            if s < 0:
-                continue
-            wx = wall[s, 0]
-            wy = wall[s, 1]
-            wz = wall[s, 2]
-            if wx == 0.0 and wy == 0.0 and wz == 0.0:
-                continue
-            gx = x[i] + 2.0 * wx
-            gy = y[i] + 2.0 * wy
-            gz = z[i] + 2.0 * wz
-            ix = min(max(int(math.floor((gx - ox) * inv_cs)), 0), ncx - 1)
-            iy = min(max(int(math.floor((gy - oy) * inv_cs)), 0), ncy - 1)
-            iz = min(max(int(math.floor((gz - oz) * inv_cs)), 0), ncz - 1)
-            if near_fluid[(iz * ncy + iy) * ncx + ix] == 0:
-                rho[i] = max(C.rho0, rho_min)
-                continue
-            for r in range(4):
-                for k in range(5):
-                    A[r, k] = 0.0
-            x_lo = max(ix - reach, 0)
-            x_hi = min(ix + reach, ncx - 1)
-            for kz in range(max(iz - reach, 0), min(iz + reach, ncz - 1) + 1):
-                for ky in range(max(iy - reach, 0), min(iy + reach, ncy - 1) + 1):
-                    base = (kz * ncy + ky) * ncx
-                    if fluid_before[base + x_hi + 1] == fluid_before[base + x_lo]:
-                        continue
-                    for j in range(cell_start[base + x_lo], cell_start[base + x_hi + 1]):
-                        if kind[j] != FLUID:
-                            continue
-                        # dr = (x_j - x_g) / h; grad W at the ghost, times h: -F dr h^2
-                        drx = (x[j] - gx) * inv_h
-                        dry = (y[j] - gy) * inv_h
-                        drz = (z[j] - gz) * inv_h
-                        q2 = drx * drx + dry * dry + drz * drz
-                        if q2 >= 4.0:
-                            continue
-                        q = math.sqrt(q2)
-                        w = C.sigma * P.cubic_w(q)
-                        fq = C.sigma * P.cubic_dwdq(q) / q if q > 0.0 else 0.0
-                        mj = mass[j]
-                        vj = mj / rho[j]
-                        vw = vj * w
-                        # h grad_g W = -(dW/dq / q) dr  (dr points from the ghost to j)
-                        gwx = -fq * drx
-                        gwy = -fq * dry
-                        gwz = -fq * drz
-                        A[0, 0] += vw
-                        A[0, 1] += vw * drx
-                        A[0, nd] += mj * w
-                        A[1, 0] += vj * gwx
-                        A[1, 1] += vj * gwx * drx
-                        A[1, nd] += mj * gwx
-                        if is2d:
-                            A[0, 2] += vw * drz
-                            A[1, 2] += vj * gwx * drz
-                            A[2, 0] += vj * gwz
-                            A[2, 1] += vj * gwz * drx
-                            A[2, 2] += vj * gwz * drz
-                            A[2, nd] += mj * gwz
-                        else:
-                            A[0, 2] += vw * dry
-                            A[0, 3] += vw * drz
-                            A[1, 2] += vj * gwx * dry
-                            A[1, 3] += vj * gwx * drz
-                            A[2, 0] += vj * gwy
-                            A[2, 1] += vj * gwy * drx
-                            A[2, 2] += vj * gwy * dry
-                            A[2, 3] += vj * gwy * drz
-                            A[2, nd] += mj * gwy
-                            A[3, 0] += vj * gwz
-                            A[3, 1] += vj * gwz * drx
-                            A[3, 2] += vj * gwz * dry
-                            A[3, 3] += vj * gwz * drz
-                            A[3, nd] += mj * gwz
-            phi = A[0, 0]
-            if phi <= 0.0:
-                rho[i] = max(C.rho0, rho_min)
-                continue
-            shepard = A[0, nd] / phi
-            ok = False
-            if phi >= MDBC_MIN_KERNEL_SUM:
-                det = P.gauss_solve(A, nd)
-                ok = det >= MDBC_MIN_DETERMINANT
-            if not ok:
-                fallback[b] += 1
-                rho[i] = max(shepard, C.rho0, rho_min)
-                continue
-            rho_g = A[0, nd]
-            # the solution's gradient rows are h grad rho; x_b - x_g = -2 wall
-            if is2d:
-                dgrad = -2.0 * (A[1, nd] * wx + A[2, nd] * wz) * inv_h
-            else:
-                dgrad = -2.0 * (A[1, nd] * wx + A[2, nd] * wy + A[3, nd] * wz) * inv_h
-            if extrapolation == 0:
-                rb = rho_g + dgrad
-            else:
-                pg = P.tait_pressure(rho_g, C.inv_rho0, C.b_coef, C.gamma)
-                pb = pg - 2.0 * C.rho0 * (C.gx * wx + C.gy * wy + C.gz * wz)
-                rb = P.tait_density(pb, C.rho0, C.b_coef, C.gamma)
-            rho[i] = max(rb, rho_min)
+            changed, rb, fb = mdbc_target(
+                i, x, y, z, rho, mass, kind, pid, slot, wall, cell_start, fluid_before, near_fluid,
+                ncx, ncy, ncz, ox, oy, oz, inv_cs, reach, C, is2d, extrapolation, rho_min, A)
+            if changed:
+                rho[i] = rb
+            fallback[b] += fb
     return int(fallback.sum())
+
+
+@njit(inline="always")
+def adami_target(i, x, y, z, rho, mass, kind, cell_start, fluid_before, near_fluid, ncx, ncy, ncz,
+                 ox, oy, oz, inv_cs, reach, C, rho_min):
+    """The density of boundary particle ``i`` by Adami et al.'s condition (:func:`adami_densities`):
+    ``(rho_b, empty)``, ``empty`` 1 when no fluid is within 2h. Shared by both backends' loops."""
+    inv_h = C.inv_h
+    xi = x[i]
+    yi = y[i]
+    zi = z[i]
+    ix = min(max(int(math.floor((xi - ox) * inv_cs)), 0), ncx - 1)
+    iy = min(max(int(math.floor((yi - oy) * inv_cs)), 0), ncy - 1)
+    iz = min(max(int(math.floor((zi - oz) * inv_cs)), 0), ncz - 1)
+    if near_fluid[(iz * ncy + iy) * ncx + ix] == 0:
+        return max(C.rho0, rho_min), 0
+    sw = 0.0
+    spw = 0.0
+    x_lo = max(ix - reach, 0)
+    x_hi = min(ix + reach, ncx - 1)
+    for kz in range(max(iz - reach, 0), min(iz + reach, ncz - 1) + 1):
+        for ky in range(max(iy - reach, 0), min(iy + reach, ncy - 1) + 1):
+            base = (kz * ncy + ky) * ncx
+            if fluid_before[base + x_hi + 1] == fluid_before[base + x_lo]:
+                continue
+            for j in range(cell_start[base + x_lo], cell_start[base + x_hi + 1]):
+                if kind[j] != FLUID:
+                    continue
+                dx = xi - x[j]
+                dy = yi - y[j]
+                dz = zi - z[j]
+                q2 = (dx * dx + dy * dy + dz * dz) * inv_h * inv_h
+                if q2 >= 4.0:
+                    continue
+                w = P.cubic_w(math.sqrt(q2))
+                pj = P.tait_pressure(rho[j], C.inv_rho0, C.b_coef, C.gamma)
+                sw += w
+                spw += (pj + rho[j] * (C.gx * dx + C.gy * dy + C.gz * dz)) * w
+    if sw <= 0.0:
+        return max(C.rho0, rho_min), 1
+    return max(P.tait_density(spw / sw, C.rho0, C.b_coef, C.gamma), rho_min), 0
 
 
 @njit(cache=True, parallel=True, fastmath=FASTMATH)
@@ -237,49 +289,16 @@ def adami_densities(x, y, z, rho, mass, kind, halo, cell_start, fluid_before,
     hydrostatic head between each fluid neighbour and the wall particle), then ``rho_w`` from the
     inverse Tait equation, not below ``rho_min``. A boundary particle with no fluid within 2h gets
     ``max(rho0, rho_min)``. Returns the number of boundary particles that had no fluid neighbour
-    (diagnostics, like :func:`mdbc_densities`' fall-backs)."""
+    (diagnostics, like :func:`mdbc_densities`' fall-backs). Per particle: :func:`adami_target`."""
     n = x.shape[0]
     nblocks = (n + BLOCK - 1) // BLOCK
-    inv_h = C.inv_h
     empty = np.zeros(nblocks, np.int64)
     for b in prange(nblocks):
         for i in range(b * BLOCK, min(n, (b + 1) * BLOCK)):
             if halo[i] != 0 or kind[i] == FLUID:
                 continue
-            xi = x[i]
-            yi = y[i]
-            zi = z[i]
-            ix = min(max(int(math.floor((xi - ox) * inv_cs)), 0), ncx - 1)
-            iy = min(max(int(math.floor((yi - oy) * inv_cs)), 0), ncy - 1)
-            iz = min(max(int(math.floor((zi - oz) * inv_cs)), 0), ncz - 1)
-            if near_fluid[(iz * ncy + iy) * ncx + ix] == 0:
-                rho[i] = max(C.rho0, rho_min)
-                continue
-            sw = 0.0
-            spw = 0.0
-            x_lo = max(ix - reach, 0)
-            x_hi = min(ix + reach, ncx - 1)
-            for kz in range(max(iz - reach, 0), min(iz + reach, ncz - 1) + 1):
-                for ky in range(max(iy - reach, 0), min(iy + reach, ncy - 1) + 1):
-                    base = (kz * ncy + ky) * ncx
-                    if fluid_before[base + x_hi + 1] == fluid_before[base + x_lo]:
-                        continue
-                    for j in range(cell_start[base + x_lo], cell_start[base + x_hi + 1]):
-                        if kind[j] != FLUID:
-                            continue
-                        dx = xi - x[j]
-                        dy = yi - y[j]
-                        dz = zi - z[j]
-                        q2 = (dx * dx + dy * dy + dz * dz) * inv_h * inv_h
-                        if q2 >= 4.0:
-                            continue
-                        w = P.cubic_w(math.sqrt(q2))
-                        pj = P.tait_pressure(rho[j], C.inv_rho0, C.b_coef, C.gamma)
-                        sw += w
-                        spw += (pj + rho[j] * (C.gx * dx + C.gy * dy + C.gz * dz)) * w
-            if sw <= 0.0:
-                empty[b] += 1
-                rho[i] = max(C.rho0, rho_min)
-                continue
-            rho[i] = max(P.tait_density(spw / sw, C.rho0, C.b_coef, C.gamma), rho_min)
+            rb, e = adami_target(i, x, y, z, rho, mass, kind, cell_start, fluid_before, near_fluid,
+                                 ncx, ncy, ncz, ox, oy, oz, inv_cs, reach, C, rho_min)
+            rho[i] = rb
+            empty[b] += e
     return int(empty.sum())

@@ -51,17 +51,21 @@ def cubic_dwdq(q, sigma):
 # cell-linked list: particles sorted by cell with a stable counting sort
 # ----------------------------------------------------------------------------------------------
 
+@njit(inline="always")
+def cell_of(x, y, z, ox, oy, oz, inv_s, ncx, ncy, ncz):
+    """The cell of a point, x fastest: (iz * ncy + iy) * ncx + ix, clamped to the grid (both
+    backends' sorts)."""
+    ix = min(max(int(math.floor((x - ox) * inv_s)), 0), ncx - 1)
+    iy = min(max(int(math.floor((y - oy) * inv_s)), 0), ncy - 1)
+    iz = min(max(int(math.floor((z - oz) * inv_s)), 0), ncz - 1)
+    return (iz * ncy + iy) * ncx + ix
+
+
 @njit(cache=True, parallel=True)
 def cell_indices(x, y, z, ox, oy, oz, inv_s, ncx, ncy, ncz, cell):
-    """Cell of every particle, x fastest: cell = (iz * ncy + iy) * ncx + ix (clamped to the grid)."""
+    """Cell of every particle (:func:`cell_of`)."""
     for i in prange(x.shape[0]):
-        ix = int(math.floor((x[i] - ox) * inv_s))
-        iy = int(math.floor((y[i] - oy) * inv_s))
-        iz = int(math.floor((z[i] - oz) * inv_s))
-        ix = min(max(ix, 0), ncx - 1)
-        iy = min(max(iy, 0), ncy - 1)
-        iz = min(max(iz, 0), ncz - 1)
-        cell[i] = (iz * ncy + iy) * ncx + ix
+        cell[i] = cell_of(x[i], y[i], z[i], ox, oy, oz, inv_s, ncx, ncy, ncz)
 
 
 @njit(cache=True)
@@ -175,8 +179,6 @@ def compute_rates(x, y, z, vx, vy, vz, rho, pr2, mass, kind, halo,
     """
     n = x.shape[0]
     h4 = C.h4
-    inv_h = C.inv_h
-    sdw = C.sdw
     nblocks = (n + BLOCK - 1) // BLOCK
     for b in prange(nblocks):
         buf0 = np.empty(NBUF, np.int32)
@@ -230,13 +232,9 @@ def compute_rates(x, y, z, vx, vy, vz, rho, pr2, mass, kind, halo,
                 d = 0.0
                 for k in range(m):
                     j = buf[k]
-                    dx = xi - x[j]
-                    dy = yi - y[j]
-                    dz = zi - z[j]
-                    r = math.sqrt(dx * dx + dy * dy + dz * dz)
-                    dw = P.cubic_dwdq(r * inv_h)
-                    d += P.continuity(mass[j] * (dw / r), -(vx[j] * dx + vy[j] * dy + vz[j] * dz))
-                _boundary_rates(i, sdw * d, drho, ax, ay, az, xsx, xsy, xsz)
+                    d += P.boundary_pair_continuity(xi - x[j], yi - y[j], zi - z[j], vx[j], vy[j],
+                                                    vz[j], mass[j], C)
+                _boundary_rates(i, P.boundary_rate(d, C), drho, ax, ay, az, xsx, xsy, xsz)
                 continue
             vxi = vx[i]
             vyi = vy[i]
@@ -256,43 +254,19 @@ def compute_rates(x, y, z, vx, vy, vz, rho, pr2, mass, kind, halo,
                 dx = xi - x[j]
                 dy = yi - y[j]
                 dz = zi - z[j]
-                r2 = dx * dx + dy * dy + dz * dz
-                r = math.sqrt(r2)
-                w, dw = P.cubic_w_dwdq_inside(r * inv_h)
-                mj = mass[j]
-                rhoj = rho[j]
-                inv_r, inv_r2e_rsum, inv_rsum, inv_rhoj = P.pair_reciprocals(
-                    r, r2 + C.eta2, rhoi + rhoj, rhoj)
-                vxij = vxi - vx[j]
-                vyij = vyi - vy[j]
-                vzij = vzi - vz[j]
-                vdx = vxij * dx + vyij * dy + vzij * dz
-                mf = mj * (sdw * dw * inv_r)
-                # pressure (2.3, first term) with Monaghan's artificial viscosity inside (0 when
-                # alpha = 0), Lo & Shao laminar viscosity (2.3, last term)
-                isf = 1.0 if kind[j] == FLUID else 0.0
-                ac = C.ac if kind[j] == FLUID else C.ac_wall
-                cp = P.momentum_pressure(mf, pri, pr2[j], P.monaghan_pi(ac, vdx, inv_r2e_rsum))
-                cv = P.lo_shao_viscosity(mf, C.nu4, r2, inv_r2e_rsum)
-                sax += cp * dx + cv * vxij
-                say += cp * dy + cv * vyij
-                saz += cp * dz + cv * vzij
-                sd += P.continuity(mf, vdx)
-                # XSPH and density diffusion between fluid particles only
-                cw = isf * P.xsph_weight(mj, w, inv_rsum)
-                sxx -= cw * vxij
-                sxy -= cw * vyij
-                sxz -= cw * vzij
-                sdd += isf * P.density_diffusion(rhoi, rhoj,
-                                                 P.fourtakas_hydrostatic(C.dd_hyd, zi - z[j]),
-                                                 mf, inv_rhoj)
-            ax[i] = sax + C.gx
-            ay[i] = say + C.gy
-            az[i] = saz + C.gz
-            drho[i] = sd + C.dd_c * sdd
-            xsx[i] = C.eps_xsph * C.sigma * sxx
-            xsy[i] = C.eps_xsph * C.sigma * sxy
-            xsz[i] = C.eps_xsph * C.sigma * sxz
+                tx, ty, tz, td, tdd, tsx, tsy, tsz = P.fluid_pair(
+                    dx, dy, dz, dx * dx + dy * dy + dz * dz, vxi - vx[j], vyi - vy[j], vzi - vz[j],
+                    mass[j], rhoi, rho[j], pri, pr2[j], kind[j] == FLUID, C)
+                sax += tx
+                say += ty
+                saz += tz
+                sd += td
+                sdd += tdd
+                sxx += tsx
+                sxy += tsy
+                sxz += tsz
+            (ax[i], ay[i], az[i], drho[i], xsx[i], xsy[i],
+             xsz[i]) = P.fluid_rates(sax, say, saz, sd, sdd, sxx, sxy, sxz, C)
 
 
 # ----------------------------------------------------------------------------------------------

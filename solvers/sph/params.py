@@ -83,6 +83,7 @@ class SPHParams:
     rho_band: tuple = (0.5, 1.5)      # allowed density band as multiples of rho0 (stop outside)
     max_speed: float | None = None    # stop when a fluid speed exceeds this (m s-1); None: c0
     backend: str = "cpu"              # where the kernels run: a key of solvers.sph.backends.BACKENDS
+    precision: str = "double"         # the particle state's floats: "double" | "single" (cuda)
 
     def __post_init__(self):
         if self.density_diffusion not in DENSITY_DIFFUSION:
@@ -90,10 +91,12 @@ class SPHParams:
                              f"{sorted(DENSITY_DIFFUSION)}")
         if self.boundary not in BOUNDARY_METHODS:
             raise ValueError(f"boundary={self.boundary!r}: choose one of {list(BOUNDARY_METHODS)}")
-        from .backends import BACKENDS  # noqa: PLC0415  (the backends import this module)
+        from .backends import BACKENDS, PRECISIONS  # noqa: PLC0415  (they import this module)
 
         if self.backend not in BACKENDS:
             raise ValueError(f"backend={self.backend!r}: choose one of {list(BACKENDS)}")
+        if self.precision not in PRECISIONS:
+            raise ValueError(f"precision={self.precision!r}: choose one of {list(PRECISIONS)}")
         if self.mdbc_extrapolation not in MDBC_EXTRAPOLATION:
             raise ValueError(f"mdbc_extrapolation={self.mdbc_extrapolation!r}: choose one of "
                              f"{list(MDBC_EXTRAPOLATION)}")

@@ -176,6 +176,54 @@ def density_diffusion(rho_a, rho_b, rho_h_ab, m_f, inv_rho_b):
     return -(rho_b - rho_a - rho_h_ab) * m_f * inv_rho_b
 
 
+@njit(inline="always")
+def fluid_pair(dx, dy, dz, r2, vxab, vyab, vzab, m_b, rho_a, rho_b, pr2_a, pr2_b, b_is_fluid, C):
+    """Every pair term of a fluid target a and a source b inside the support (0 < r < 2h): returns
+    ``(dv_x, dv_y, dv_z, drho, diff, xs_x, xs_y, xs_z)``, the pair's share of the acceleration
+    (pressure with Monaghan's Pi_ab, eq. 2.3, and Lo & Shao's viscosity), of continuity (2.5), of the
+    density-diffusion sum (times 2 delta h c0 in :func:`fluid_rates`) and of the XSPH sum (without
+    eps sigma); ``(dx, dy, dz) = x_ab``, ``r2 = |x_ab|^2``, ``v*ab = v_a - v_b``, ``C`` the
+    :class:`RateConstants`. Fluid-boundary pairs take ``ac_wall`` and no XSPH or diffusion. Both
+    backends' rate loops sum this function, so their physics cannot drift apart."""
+    r = math.sqrt(r2)
+    w, dw = cubic_w_dwdq_inside(r * C.inv_h)
+    inv_r, inv_r2e_rsum, inv_rsum, inv_rho_b = pair_reciprocals(r, r2 + C.eta2, rho_a + rho_b, rho_b)
+    vdx = vxab * dx + vyab * dy + vzab * dz
+    m_f = m_b * (C.sdw * dw * inv_r)
+    isf = 1.0 if b_is_fluid else 0.0
+    ac = C.ac if b_is_fluid else C.ac_wall
+    cp = momentum_pressure(m_f, pr2_a, pr2_b, monaghan_pi(ac, vdx, inv_r2e_rsum))
+    cv = lo_shao_viscosity(m_f, C.nu4, r2, inv_r2e_rsum)
+    cw = isf * xsph_weight(m_b, w, inv_rsum)
+    diff = isf * density_diffusion(rho_a, rho_b, fourtakas_hydrostatic(C.dd_hyd, dz), m_f, inv_rho_b)
+    return (cp * dx + cv * vxab, cp * dy + cv * vyab, cp * dz + cv * vzab, continuity(m_f, vdx),
+            diff, -cw * vxab, -cw * vyab, -cw * vzab)
+
+
+@njit(inline="always")
+def fluid_rates(sax, say, saz, sd, sdd, sxx, sxy, sxz, C):
+    """A fluid target's rates from the sums of :func:`fluid_pair` over its neighbours:
+    ``(a_x, a_y, a_z, drho/dt, xs_x, xs_y, xs_z)`` with gravity, the diffusion coefficient
+    2 delta h c0 and XSPH's eps sigma applied."""
+    es = C.eps_xsph * C.sigma
+    return sax + C.gx, say + C.gy, saz + C.gz, sd + C.dd_c * sdd, es * sxx, es * sxy, es * sxz
+
+
+@njit(inline="always")
+def boundary_pair_continuity(dx, dy, dz, vx_b, vy_b, vz_b, m_b, C):
+    """Continuity (2.5) of a dynamic boundary target a (v_a = 0) and a source b inside the support,
+    without the factor sigma / h (:func:`boundary_rate`): m_b (dW/dq / r) (v_ab . x_ab)."""
+    r = math.sqrt(dx * dx + dy * dy + dz * dz)
+    dw = cubic_dwdq(r * C.inv_h)
+    return continuity(m_b * (dw / r), -(vx_b * dx + vy_b * dy + vz_b * dz))
+
+
+@njit(inline="always")
+def boundary_rate(sum_continuity, C):
+    """A dynamic boundary target's density rate from its sum of :func:`boundary_pair_continuity`."""
+    return C.sdw * sum_continuity
+
+
 # ----------------------------------------------------------------------------------------------
 # the constants of one scheme, built once per run
 # ----------------------------------------------------------------------------------------------

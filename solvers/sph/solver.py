@@ -97,7 +97,7 @@ class Simulation:
             p.backend, consts=self.consts, rho0=self.rho0, b_coef=self.b_coef, gamma=p.gamma,
             reach=p.reach, boundary_mode=self.boundary_mode,
             mdbc_extrapolation=MDBC_EXTRAPOLATION[p.mdbc_extrapolation],
-            rho_floor_b=self.rho_floor_b, dim=self.dim)
+            rho_floor_b=self.rho_floor_b, dim=self.dim, precision=p.precision)
         # MPI: halos wide enough for the ghost points (mdbc) and the wall points of the loads
         self.halo_extra = 0.0
         if walls is not None:
@@ -232,7 +232,8 @@ class Simulation:
 
     def _sort(self) -> None:
         origin, counts = self._grid_now()
-        self._perm = self.backend.sort(self.state, origin, counts, 1.0 / self.cell_size)
+        self._perm = self.backend.sort(self.state, origin, counts, 1.0 / self.cell_size,
+                                       want_perm=self.domain.size > 1)
         self.grid = counts
         self.grid_origin = origin
         self._cells_valid = True

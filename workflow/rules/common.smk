@@ -47,6 +47,7 @@ def sph_options(cfg):
             f"--density-diffusion {cfg['density_diffusion']}", f"--delta {cfg['delta']}",
             f"--boundary {cfg['boundary']}", f"--mdbc-extrapolation {cfg['mdbc_extrapolation']}",
             f"--interpolation {cfg['interpolation']}", f"--backend {cfg['backend']}",
+            f"--precision {cfg['precision']}",
             f"--checkpoint-minutes {cfg['checkpoint_minutes']}"]
     if cfg["loads_interval"] is not None:
         opts.append(f"--loads-interval {cfg['loads_interval']}")

@@ -17,6 +17,7 @@ import numpy as np
 @runtime_checkable
 class Backend(Protocol):
     name: str
+    precision: str   # "double" | "single": the floating-point type of the particle state
 
     def from_host(self, state) -> None:
         """The host arrays of ``state`` changed (start, halos appended or refreshed, removal)."""
@@ -27,10 +28,13 @@ class Backend(Protocol):
     def bounds(self, state) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper corners (m) of the box of every particle held, for the cell grid."""
 
-    def sort(self, state, origin: np.ndarray, counts: tuple, inv_cell: float) -> np.ndarray:
+    def sort(self, state, origin: np.ndarray, counts: tuple, inv_cell: float,
+             want_perm: bool = True) -> np.ndarray | None:
         """Reorder ``state`` by cell (cells of size 1/inv_cell from ``origin``, ``counts`` cells per
-        axis) and keep the cells for both evaluations of the step; return the permutation
-        (``new[i] = old[perm[i]]``), which the MPI domain uses to find its halo slots again."""
+        axis; stable: within a cell the previous order) and keep the cells for both evaluations of
+        the step; return the permutation (``new[i] = old[perm[i]]``) on the host, which the MPI
+        domain uses to find its halo slots again (a device backend may return None when
+        ``want_perm`` is False)."""
 
     def cells(self) -> np.ndarray:
         """``cell_start`` of the last sort (particles of cell c: ``cell_start[c]:cell_start[c+1]``)."""

@@ -27,12 +27,18 @@ class CPUBackend:
     ``b_coef`` (Pa) and ``gamma`` of the Tait EOS; ``reach``: cells per kernel support;
     ``boundary_mode``: a value of :data:`~solvers.sph.params.BOUNDARY_METHODS`;
     ``mdbc_extrapolation``: a value of :data:`~solvers.sph.params.MDBC_EXTRAPOLATION`;
-    ``rho_floor_b``: the boundary density floor (kg m-3; 0: none); ``dim``: 2 (x-z) or 3."""
+    ``rho_floor_b``: the boundary density floor (kg m-3; 0: none); ``dim``: 2 (x-z) or 3;
+    ``precision``: ``double`` only (float64 host arrays)."""
 
     name = "cpu"
 
     def __init__(self, *, consts, rho0: float, b_coef: float, gamma: float, reach: int,
-                 boundary_mode: int, mdbc_extrapolation: int, rho_floor_b: float, dim: int):
+                 boundary_mode: int, mdbc_extrapolation: int, rho_floor_b: float, dim: int,
+                 precision: str = "double"):
+        if precision != "double":
+            raise ValueError(f"SPH backend 'cpu' runs in double precision only, not {precision!r} "
+                             "-- fix: --precision double, or --backend cuda for single")
+        self.precision = precision
         self.consts = consts
         self.rho0, self.b_coef, self.gamma = float(rho0), float(b_coef), float(gamma)
         self.reach = int(reach)
@@ -61,7 +67,7 @@ class CPUBackend:
         return (np.array([s.x.min(), s.y.min(), s.z.min()]),
                 np.array([s.x.max(), s.y.max(), s.z.max()]))
 
-    def sort(self, state, origin, counts, inv_cell) -> np.ndarray:
+    def sort(self, state, origin, counts, inv_cell, want_perm: bool = True) -> np.ndarray:
         s, ws = state, self.ws
         ws.ensure(s.n)
         ncx, ncy, ncz = counts

@@ -255,4 +255,59 @@ def test_kernels_compile_for_a_device():
     r = subprocess.run([sys.executable, "-m", "solvers.sph.backends.cuda", "9.0"], env=env,
                        capture_output=True, text=True, timeout=900, cwd=ROOT)
     assert r.returncode == 0, r.stderr[-3000:]
-    assert "compiled 38 kernels for sm_90" in r.stdout
+    assert "compiled 46 kernels for sm_90" in r.stdout
+
+
+def test_mpi_rows_are_the_host_format():
+    """The halo rows packed on the device are the CPU's rows (pid bit for bit), and unpacking
+    writes them where the CPU would."""
+    rng = np.random.default_rng(5)
+    cpu_be, gpu_be = _backends()
+    s = _random_state(rng, 50)
+    s.pid = rng.permutation(10 ** 12 + np.arange(50)).astype(np.int64)
+    gpu_be.from_host(s)
+    idx = np.array([3, 17, 4, 49, 0])
+    fields = ("x", "y", "z", "vx", "vy", "vz", "rho", "mass", "kind", "pid")
+    rows = cpu_be.pack_rows(s, idx, fields)
+    np.testing.assert_array_equal(gpu_be.pack_rows(s, idx, fields), rows)
+    new = rows[::-1].copy()
+    s2 = ParticleState.from_arrays(s.arrays(), pid=s.pid)
+    cpu_be.unpack_rows(s2, idx, fields, new)
+    gpu_be.unpack_rows(s, idx, fields, new)
+    gpu_be.to_host(s)
+    for k in fields:
+        np.testing.assert_array_equal(getattr(s, k), getattr(s2, k))
+
+
+def test_two_ranks_on_the_device_equal_one_cpu_process(tmp_path):
+    """mpiexec -n 2 with --backend cuda (each rank its device; here the simulator): 20 steps of
+    the 170-particle dam break equal to the serial CPU run to 1e-9 m (halo refreshes packed on the
+    device, migration through the host)."""
+    import shutil
+
+    from solvers.sph.output import open_frames
+    from solvers.sph.particle_file import write_particle_file
+
+    mpiexec = (shutil.which("mpiexec", path=str(Path(sys.executable).parent))
+               or shutil.which("mpiexec"))
+    if mpiexec is None:
+        pytest.skip("mpiexec (mpich) not installed")
+    arrays, attrs = _dam()
+    path = tmp_path / "dam.nc"
+    write_particle_file(path, arrays, attrs)
+    env = {**os.environ, "NUMBA_NUM_THREADS": "1", "PYTHONPATH": str(ROOT)}
+    args = ["-m", "solvers.sph", "run", str(path), "--max-steps", "20", "--end-time", "1",
+            "--no-vtk", "--quiet"]
+    for cmd in ([sys.executable, *args, "--out", str(tmp_path / "cpu")],
+                [mpiexec, "-n", "2", sys.executable, "-m", "mpi4py", *args, "--backend", "cuda",
+                 "--out", str(tmp_path / "gpu2")]):
+        r = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
+        assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    a, b = open_frames(tmp_path / "cpu"), open_frames(tmp_path / "gpu2")
+    np.testing.assert_array_equal(a.particle.values, b.particle.values)
+    for k in ("x", "z"):
+        err = float(np.nanmax(np.abs(a[k].values - b[k].values)))
+        assert err <= 1e-9, f"{k} differs by {err} m"
+    import json
+
+    assert json.loads((tmp_path / "gpu2" / "run_info.json").read_text())["domain"]["ranks"] == 2

@@ -13,7 +13,9 @@ uses :class:`SerialDomain`, whose hooks do nothing. The k-d tree decomposition
                                     slots, found again through ``order``, the permutation of the
                                     solver's cell sort since the append) halo copies with
                                     ``halo == 1`` of the particles within 2h (+ skin) of this
-                                    subdomain
+                                    subdomain; ``rows``: the backend, whose ``pack_rows`` /
+                                    ``unpack_rows`` read and write the refreshed rows where the
+                                    state lives (a device backend moves only those rows)
 ``allreduce(values, op)``           global sum / max / min of a small float array
 ``gather(arrays)``                  arrays of every rank concatenated on the root (frames,
                                     checkpoints)
@@ -46,7 +48,8 @@ class Domain(Protocol):
 
     def migrate(self, state) -> None: ...
 
-    def exchange_halos(self, state, refresh: bool, order: np.ndarray | None = None) -> None: ...
+    def exchange_halos(self, state, refresh: bool, order: np.ndarray | None = None,
+                       rows=None) -> None: ...
 
     def allreduce(self, values, op: str = "sum") -> np.ndarray: ...
 
@@ -75,7 +78,7 @@ class SerialDomain:
     def migrate(self, state) -> None:
         return None
 
-    def exchange_halos(self, state, refresh: bool, order=None) -> None:
+    def exchange_halos(self, state, refresh: bool, order=None, rows=None) -> None:
         return None
 
     def allreduce(self, values, op: str = "sum") -> np.ndarray:

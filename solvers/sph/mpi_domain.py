@@ -50,7 +50,7 @@ import numpy as np
 
 from . import kdtree
 from .kernels import FLUID
-from .state import PRIMARY
+from .state import PRIMARY, pack_rows, unpack_rows
 
 log = logging.getLogger("solvers.sph")
 
@@ -60,27 +60,24 @@ MOVE_FIELDS = tuple(k for k in PRIMARY if k != "halo")
 _OPS = ("sum", "max", "min")
 
 
-def _pack(state, idx: np.ndarray, fields) -> np.ndarray:
-    """Rows of float64: integer fields are carried bit for bit (pid as its int64 bit pattern)."""
-    buf = np.empty((idx.size, len(fields)), np.float64)
-    for j, k in enumerate(fields):
-        a = getattr(state, k)[idx]
-        if k == "pid":
-            buf[:, j] = a.astype(np.int64).view(np.float64)
-        else:
-            buf[:, j] = a
-    return buf
+_pack, _unpack = pack_rows, unpack_rows  # the row format (solvers.sph.state)
 
 
-def _unpack(buf: np.ndarray, fields) -> dict:
-    out = {}
-    for j, k in enumerate(fields):
-        col = np.ascontiguousarray(buf[:, j])
-        if k == "pid":
-            out[k] = col.view(np.int64).copy()
-        else:
-            out[k] = col.astype(PRIMARY[k])
-    return out
+class _HostRows:
+    """Rows read from and written to the host arrays of the state (the CPU backend's arrays)."""
+
+    @staticmethod
+    def pack_rows(state, idx, fields) -> np.ndarray:
+        return pack_rows(state, idx, fields)
+
+    @staticmethod
+    def unpack_rows(state, idx, fields, rows) -> None:
+        for k, col in unpack_rows(rows, fields).items():
+            getattr(state, k)[idx] = col
+
+
+def _pids(rows, state, idx) -> np.ndarray:
+    return rows.pack_rows(state, idx, ("pid",))[:, 0].view(np.int64)
 
 
 class KDTreeDomain:
@@ -346,11 +343,12 @@ class KDTreeDomain:
             for k in PRIMARY:
                 setattr(state, k, np.ascontiguousarray(np.concatenate([getattr(state, k), new[k]])))
 
-    def exchange_halos(self, state, refresh: bool, order: np.ndarray | None = None) -> None:
+    def exchange_halos(self, state, refresh: bool, order: np.ndarray | None = None,
+                       rows=None) -> None:
         if not refresh:
             self._send_halos(state)
         else:
-            self._refresh_halos(state, order)
+            self._refresh_halos(state, order, rows or _HostRows)
 
     def _send_halos(self, state) -> None:
         own = np.flatnonzero(state.halo == 0)
@@ -386,25 +384,28 @@ class KDTreeDomain:
         inv[perm] = np.arange(state.n)
         return inv
 
-    def _current(self, state, old_idx: np.ndarray, pids: np.ndarray, inv) -> np.ndarray:
+    def _current(self, state, old_idx: np.ndarray, pids: np.ndarray, inv, rows) -> np.ndarray:
         """Where the particles held at ``old_idx`` before the solver's sort are now."""
         if inv is not None:
             new = inv[old_idx]
-            if np.array_equal(state.pid[new], pids):
+            if np.array_equal(_pids(rows, state, new), pids):
                 return new
-        order = np.argsort(state.pid, kind="stable")  # fallback: search by particle id
-        pos = np.searchsorted(state.pid[order], pids)
+        allpid = _pids(rows, state, np.arange(state.n))  # fallback: search by particle id
+        order = np.argsort(allpid, kind="stable")
+        pos = np.searchsorted(allpid[order], pids)
         return order[pos]
 
-    def _refresh_halos(self, state, order) -> None:
+    def _refresh_halos(self, state, order, rows) -> None:
+        """The halo copies updated to their owners' current state; ``rows`` reads and writes the
+        particles' fields (:class:`_HostRows`, or a device backend's ``pack_rows`` /
+        ``unpack_rows``, which move only the halo rows between device and host)."""
         inv = self._inverse_sort(state, order)
-        send_now = self._current(state, self._send_idx, self._send_pid, inv)
-        rows = _pack(state, send_now, REFRESH_FIELDS)
-        recv, _ = self._alltoallv(rows, self._send_counts, len(REFRESH_FIELDS))
+        send_now = self._current(state, self._send_idx, self._send_pid, inv, rows)
+        packed = rows.pack_rows(state, send_now, REFRESH_FIELDS)
+        recv, _ = self._alltoallv(packed, self._send_counts, len(REFRESH_FIELDS))
         # the halos were appended in receive order at _halo_slots; the sort moved them
-        slots = self._current(state, self._halo_slots, self._halo_pid, inv)
-        for j, k in enumerate(REFRESH_FIELDS):
-            getattr(state, k)[slots] = recv[:, j]
+        slots = self._current(state, self._halo_slots, self._halo_pid, inv, rows)
+        rows.unpack_rows(state, slots, REFRESH_FIELDS, recv)
 
     def summary(self) -> dict:
         return {"ranks": self.size, "decomposition": "k-d tree in x-y",

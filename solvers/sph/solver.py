@@ -242,10 +242,7 @@ class Simulation:
         """The halo copies updated in place to the current state of their owners (collective)."""
         if self.domain.size == 1:
             return
-        s = self.state
-        self.backend.to_host(s)
-        self.domain.exchange_halos(s, refresh=True, order=self._perm)
-        self.backend.from_host(s)
+        self.domain.exchange_halos(self.state, refresh=True, order=self._perm, rows=self.backend)
 
     # ------------------------------------------------------------------ rates
     def _set_boundary(self) -> None:

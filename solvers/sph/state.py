@@ -81,6 +81,32 @@ class ParticleState:
             setattr(self, k, np.ascontiguousarray(getattr(self, k)[mask]))
 
 
+def pack_rows(state, idx: np.ndarray, fields) -> np.ndarray:
+    """The rows that MPI sends: ``(len(idx), len(fields))`` float64, one column per field;
+    integer fields carried bit for bit (pid as its int64 bit pattern). :func:`unpack_rows` and the
+    device backends' ``pack_rows`` / ``unpack_rows`` keep this format."""
+    buf = np.empty((idx.size, len(fields)), np.float64)
+    for j, k in enumerate(fields):
+        a = getattr(state, k)[idx]
+        if k == "pid":
+            buf[:, j] = a.astype(np.int64).view(np.float64)
+        else:
+            buf[:, j] = a
+    return buf
+
+
+def unpack_rows(buf: np.ndarray, fields) -> dict:
+    """The columns of rows of :func:`pack_rows` as arrays of each field's dtype."""
+    out = {}
+    for j, k in enumerate(fields):
+        col = np.ascontiguousarray(buf[:, j])
+        if k == "pid":
+            out[k] = col.view(np.int64).copy()
+        else:
+            out[k] = col.astype(PRIMARY[k])
+    return out
+
+
 @dataclass
 class Workspace:
     """Scratch arrays of the step; grown (never shrunk below need) as the particle count changes."""

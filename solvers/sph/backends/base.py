@@ -71,5 +71,12 @@ class Backend(Protocol):
     def fluid_sums(self, state) -> tuple[float, float, float, float]:
         """(kinetic energy, max v^2, mass, count) of the own fluid particles."""
 
+    def pack_rows(self, state, idx: np.ndarray, fields) -> np.ndarray:
+        """Rows of the particles at ``idx`` (current positions, after the last sort): float64,
+        one column per field, the format of :func:`solvers.sph.state.pack_rows` (MPI halos)."""
+
+    def unpack_rows(self, state, idx: np.ndarray, fields, rows: np.ndarray) -> None:
+        """Write rows of :meth:`pack_rows`' format into the particles at ``idx``."""
+
     def pressure(self, state) -> np.ndarray:
         """Tait pressure (Pa) of every particle held, on the host."""

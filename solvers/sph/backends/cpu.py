@@ -15,7 +15,7 @@ import numpy as np
 from .. import boundaries as B
 from .. import kernels as K
 from ..params import BOUNDARY_METHODS
-from ..state import Workspace
+from ..state import Workspace, pack_rows, unpack_rows
 
 PARALLEL_CHUNK = 8  # blocks of 64 particles per dynamic chunk of the rate loop
 
@@ -171,6 +171,13 @@ class CPUBackend:
     def fluid_sums(self, state):
         s = state
         return K.fluid_sums(s.vx, s.vy, s.vz, s.mass, s.kind, s.halo)
+
+    def pack_rows(self, state, idx, fields) -> np.ndarray:
+        return pack_rows(state, idx, fields)
+
+    def unpack_rows(self, state, idx, fields, rows) -> None:
+        for k, col in unpack_rows(rows, fields).items():
+            getattr(state, k)[idx] = col
 
     def pressure(self, state) -> np.ndarray:
         return K.tait_pressure(state.rho, self.rho0, self.b_coef, self.gamma)

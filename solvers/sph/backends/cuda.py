@@ -17,8 +17,10 @@ boundary densities, the rates, the predictor and corrector, and the reductions (
 half-step motion, sanity checks, diagnostics: a tree in shared memory per block, one atomic per
 block). Only scalars cross to the host per step; the arrays cross in :meth:`CUDABackend.to_host`
 (frames, checkpoints, probes, loads, error messages) and :meth:`CUDABackend.from_host` (start,
-removal, restart), and for MPI runs around each halo exchange (whole arrays; packing the halos on
-the device is the next step).
+removal, restart). MPI, one GPU per rank (:func:`select_device`): the halo refresh before the
+second evaluation and after the wall densities moves only the halo rows, gathered and scattered on
+the device (:meth:`CUDABackend.pack_rows`, :meth:`CUDABackend.unpack_rows`); the migration and the
+new halo copies at the start of a step still go through the host (the whole state, once per step).
 
 ``precision``: ``double`` (float64 state) or ``single`` (float32 state, positions included, and
 float32 constants; numba types Python float literals as float64, so the pair arithmetic is mixed and
@@ -32,6 +34,7 @@ runs them on the device.
 
 from __future__ import annotations
 
+import logging
 import math
 import os
 
@@ -43,7 +46,7 @@ from .. import kernels as K
 from .. import physics as P
 from ..params import BOUNDARY_METHODS
 from ..physics import FLUID
-from ..state import PRIMARY
+from ..state import PRIMARY, unpack_rows
 
 try:
     from numba import cuda
@@ -64,6 +67,8 @@ if numba.config.ENABLE_CUDASIM:
 
     B, K, P = _python_of(B), _python_of(K), _python_of(P)
 
+log = logging.getLogger("solvers.sph")
+
 # threads per block: the simulator runs every thread as a Python thread, so it gets small blocks
 # (a power of 2; TSUNAMICITY_CUDA_TPB sets it, for tuning on a device)
 TPB = int(os.environ.get("TSUNAMICITY_CUDA_TPB", 8 if numba.config.ENABLE_CUDASIM else 128))
@@ -82,6 +87,40 @@ INSTALL_HINT = ("install the GPU extra (pip install -e '.[gpu]', numba-cuda) on 
 def available() -> bool:
     """True where the CUDA backend can run: numba-cuda present and a device (or the simulator)."""
     return cuda is not None and (numba.config.ENABLE_CUDASIM or cuda.is_available())
+
+
+# the rank's index on its node, as the common MPI launchers and SLURM set it
+LOCAL_RANK_VARIABLES = ("MPI_LOCALRANKID", "OMPI_COMM_WORLD_LOCAL_RANK", "SLURM_LOCALID",
+                        "PMI_LOCAL_RANK")
+
+
+def local_rank() -> int:
+    """This process's index among the ranks of its node (0 outside MPI)."""
+    for k in LOCAL_RANK_VARIABLES:
+        if os.environ.get(k, "").isdigit():
+            return int(os.environ[k])
+    return 0
+
+
+def select_device() -> int:
+    """One GPU per rank: the rank with node-local index i takes GPU i mod (GPUs on the node);
+    ``CUDA_VISIBLE_DEVICES`` narrows the choice as usual. Returns the device index."""
+    if numba.config.ENABLE_CUDASIM:
+        return 0
+    ndev = len(cuda.gpus)
+    dev = local_rank() % ndev
+    cuda.select_device(dev)
+    return dev
+
+
+def device_name() -> str:
+    """The device this process runs on, in words (for the run log)."""
+    if numba.config.ENABLE_CUDASIM:
+        return "numba's CUDA simulator"
+    dev = cuda.get_current_device()
+    name = dev.name.decode() if isinstance(dev.name, bytes) else str(dev.name)
+    return f"GPU {dev.id} ({name}, compute capability {dev.compute_capability[0]}." \
+           f"{dev.compute_capability[1]}), node-local rank {local_rank()}"
 
 
 def _blocks(n: int, tpb: int = TPB) -> int:
@@ -151,6 +190,31 @@ if cuda is not None:
             nkind[i] = kind[j]
             npid[i] = pid[j]
             nhalo[i] = halo[j]
+
+    @cuda.jit
+    def _k_take_col(src, idx, out, col):
+        """out[k, col] = src[idx[k]]: a column of the MPI rows (float64)."""
+        k = cuda.grid(1)
+        if k < idx.shape[0]:
+            out[k, col] = src[idx[k]]
+
+    @cuda.jit
+    def _k_put_col(dst, idx, rows, col):
+        k = cuda.grid(1)
+        if k < idx.shape[0]:
+            dst[idx[k]] = rows[k, col]
+
+    @cuda.jit
+    def _k_take(src, idx, out):
+        k = cuda.grid(1)
+        if k < idx.shape[0]:
+            out[k] = src[idx[k]]
+
+    @cuda.jit
+    def _k_put(dst, idx, vals):
+        k = cuda.grid(1)
+        if k < idx.shape[0]:
+            dst[idx[k]] = vals[k]
 
     # ------------------------------------------------------------------ the cell sort
     @cuda.jit
@@ -536,6 +600,9 @@ class CUDABackend:
                                f"{INSTALL_HINT}")
         if precision not in PRECISIONS:
             raise ValueError(f"precision={precision!r}: choose one of {list(PRECISIONS)}")
+        self.device = select_device()
+        log.info("SPH backend cuda: %s, %s precision, %d threads per block", device_name(),
+                 precision, TPB)
         self.precision = precision
         self.ftype = PRECISIONS[precision]
         cast = self.ftype
@@ -782,6 +849,42 @@ class CUDABackend:
         r = self._red.copy_to_host()
         return float(r[0]), float(r[1]), float(r[2]), int(round(r[3]))
 
+    # ------------------------------------------------------------------ MPI rows
+    def pack_rows(self, state, idx, fields) -> np.ndarray:
+        """The rows of :func:`solvers.sph.state.pack_rows` gathered on the device: only
+        ``len(idx) x len(fields)`` values cross to the host."""
+        m = int(np.size(idx))
+        out = np.empty((m, len(fields)), np.float64)
+        if m == 0:
+            return out
+        d_idx = cuda.to_device(np.ascontiguousarray(idx, np.int64))
+        d_out = cuda.device_array((m, len(fields)), np.float64)
+        for j, k in enumerate(fields):
+            if PRIMARY[k] is np.float64:
+                _k_take_col[_blocks(m), TPB](self.d[k], d_idx, d_out, j)
+        out[:] = d_out.copy_to_host()
+        for j, k in enumerate(fields):
+            if PRIMARY[k] is not np.float64:
+                col = cuda.device_array(m, self.d[k].dtype)
+                _k_take[_blocks(m), TPB](self.d[k], d_idx, col)
+                v = col.copy_to_host()
+                out[:, j] = v.astype(np.int64).view(np.float64) if k == "pid" else v
+        return out
+
+    def unpack_rows(self, state, idx, fields, rows) -> None:
+        m = int(np.size(idx))
+        if m == 0:
+            return
+        d_idx = cuda.to_device(np.ascontiguousarray(idx, np.int64))
+        d_rows = cuda.to_device(np.ascontiguousarray(rows, np.float64))
+        for j, k in enumerate(fields):
+            if PRIMARY[k] is np.float64:
+                _k_put_col[_blocks(m), TPB](self.d[k], d_idx, d_rows, j)
+            else:
+                vals = unpack_rows(np.ascontiguousarray(rows[:, j:j + 1]), (k,))[k]
+                _k_put[_blocks(m), TPB](self.d[k], d_idx, cuda.to_device(vals))
+        self.dirty = True
+
     def pressure(self, state) -> np.ndarray:
         self.to_host(state)
         return K.tait_pressure(state.rho, self.rho0, self.b_coef, self.gamma)
@@ -805,6 +908,10 @@ def kernel_signatures(precision: str = "double") -> dict:
     return {
         "_k_zero3": (I4, I4, I4),
         "_k_gather_state": (I4,) + state + state,
+        "_k_take_col": (F, I8, np.zeros((2, 2)), 1),
+        "_k_put_col": (F, I8, np.zeros((2, 2)), 1),
+        "_k_take": (I8, I8, I8),
+        "_k_put": (I8, I8, I8),
         "_k_cell_count": (F, F, F, r, r, r, r) + cells + (I1, I4, I4, I4),
         "_k_cell_index": (F, F, F, r, r, r, r) + cells + (I4,),
         "_k_scan_chunks": (I4, 1, I4),

@@ -36,7 +36,8 @@ axial and shear springs; Giberson 1967; Takeda et al. 1970):
   storey weight above times the storey drift over the storey height on the floor displacements.
   The spring strengths stay those of the long-term axial force (no M-N interaction in time).
 * **Time integration.** Newmark average acceleration with full Newton iterations (tangent of all
-  springs, banded LDL^T solve of the frame's effective stiffness), mass on the floor
+  springs, banded LDL^T solve of the frame's effective stiffness, refactored only when a member
+  tangent or the step changed: the same iterates as refactoring every time), mass on the floor
   displacements, damping ``a_0 M + a_1 K_0`` (``K_0`` the initial stiffness; stiffness-proportional
   or Rayleigh as :class:`solvers.ocm.storey.SolverOptions`), record steps split into sub-steps and
   retried with twice as many when Newton fails (as :mod:`solvers.ocm.kernel`).
@@ -267,34 +268,33 @@ def _chord_map(Lf, ra, rb, A):
     A[1, 3] = 1.0 + rb / Lf
 
 
-@njit(cache=True)
-def _solve3(J, r, x, act):
-    """Solve the active part of the 3x3 system J x = r (Gauss, no pivoting: J is SPD)."""
-    idx = np.empty(3, np.int64)
-    k = 0
-    for i in range(3):
-        if act[i]:
-            idx[k] = i
-            k += 1
-    a = np.zeros((3, 4))
-    for i in range(k):
-        for j in range(k):
-            a[i, j] = J[idx[i], idx[j]]
-        a[i, 3] = r[idx[i]]
-    for p in range(k):
-        piv = a[p, p]
-        for i in range(p + 1, k):
-            f = a[i, p] / piv
-            for j in range(p, 4):
-                a[i, j] -= f * a[p, j]
-    for i in range(k - 1, -1, -1):
-        t = a[i, 3]
-        for j in range(i + 1, k):
-            t -= a[i, j] * x[idx[j]]
-        x[idx[i]] = t / a[i, i]
-    for i in range(3):
-        if not act[i]:
-            x[i] = 0.0
+@njit(cache=True, inline="always")
+def _solve3(J00, J01, J02, J11, J12, J22, r0, r1, r2, a0, a1, a2):
+    """Solve the active part of the symmetric 3x3 system J x = r (Gauss, no pivoting: J is SPD);
+    inactive unknowns (``a* False``) are 0. Scalars in and out (no arrays: this runs for every
+    member in every iteration); the inactive rows are padded with the identity, which leaves the
+    active part's arithmetic exactly that of eliminating it alone."""
+    if not a0:
+        J00, J01, J02, r0 = 1.0, 0.0, 0.0, 0.0
+    if not a1:
+        J01, J11, J12, r1 = 0.0, 1.0, 0.0, 0.0
+    if not a2:
+        J02, J12, J22, r2 = 0.0, 0.0, 1.0, 0.0
+    f1 = J01 / J00
+    m11 = J11 - f1 * J01
+    m12 = J12 - f1 * J02
+    m13 = r1 - f1 * r0
+    f2 = J02 / J00
+    m21 = J12 - f2 * J01
+    m22 = J22 - f2 * J02
+    m23 = r2 - f2 * r0
+    g = m21 / m11
+    m22 -= g * m12
+    m23 -= g * m13
+    x2 = m23 / m22
+    x1 = (m13 - m12 * x2) / m11
+    x0 = (r0 - J01 * x1 - J02 * x2) / J00
+    return x0, x1, x2
 
 
 @njit(cache=True)
@@ -307,62 +307,58 @@ def element_basic(Lf, EI, M0a, M0b, p, s, t, y, phia, phib, mscale):
     """
     k11 = 4.0 * EI / Lf
     k12 = 2.0 * EI / Lf
-    act = np.zeros(3, np.bool_)
-    for i in range(3):
-        act[i] = p[i, 0] > 0.0
-    J = np.zeros((3, 3))
-    r = np.zeros(3)
-    dx = np.zeros(3)
-    kt = np.zeros(3)
-    f = np.zeros(3)
+    act0 = p[0, 0] > 0.0
+    act1 = p[1, 0] > 0.0
+    act2 = p[2, 0] > 0.0
+    kt0 = kt1 = kt2 = 0.0
+    f0 = f1 = f2 = 0.0
     ok = False
     Ma = 0.0
     Mb = 0.0
+    ks_ = k11 + k12
     for it in range(60):
         ea = phia - y[0] - y[2] / Lf
         eb = phib - y[1] - y[2] / Lf
         Ma = k11 * ea + k12 * eb + M0a
         Mb = k12 * ea + k11 * eb + M0b
         V = (Ma + Mb) / Lf
-        for i in range(3):
-            if act[i]:
-                t[i, :] = s[i, :]
-                f[i] = walk(p[i], t[i], y[i])
-                kt[i] = t[i, KT]
-        r[0] = (Ma - f[0]) if act[0] else 0.0
-        r[1] = (Mb - f[1]) if act[1] else 0.0
-        r[2] = (V - f[2]) * Lf if act[2] else 0.0
-        err = max(abs(r[0]), abs(r[1]), abs(r[2]))
+        if act0:
+            t[0, :] = s[0, :]
+            f0 = walk(p[0], t[0], y[0])
+            kt0 = t[0, KT]
+        if act1:
+            t[1, :] = s[1, :]
+            f1 = walk(p[1], t[1], y[1])
+            kt1 = t[1, KT]
+        if act2:
+            t[2, :] = s[2, :]
+            f2 = walk(p[2], t[2], y[2])
+            kt2 = t[2, KT]
+        r0 = (Ma - f0) if act0 else 0.0
+        r1 = (Mb - f1) if act1 else 0.0
+        r2 = (V - f2) * Lf if act2 else 0.0
+        err = max(abs(r0), abs(r1), abs(r2))
         if err <= 1e-10 * mscale:
             ok = True
             break
         # residual R = (element force) - (spring force); -dR/dy = J (symmetric positive), so
         # the Newton step solves J dy = R (shear row in force units)
-        ks_ = k11 + k12
-        J[0, 0] = k11 + kt[0]
-        J[0, 1] = k12
-        J[0, 2] = ks_ / Lf
-        J[1, 0] = k12
-        J[1, 1] = k11 + kt[1]
-        J[1, 2] = ks_ / Lf
-        J[2, 0] = ks_ / Lf
-        J[2, 1] = ks_ / Lf
-        J[2, 2] = 2.0 * ks_ / (Lf * Lf) + kt[2]
-        r[2] = r[2] / Lf
-        _solve3(J, r, dx, act)
-        for i in range(3):
-            y[i] += dx[i]
+        d0, d1, d2 = _solve3(k11 + kt0, k12, ks_ / Lf, k11 + kt1, ks_ / Lf,
+                             2.0 * ks_ / (Lf * Lf) + kt2, r0, r1, r2 / Lf, act0, act1, act2)
+        y[0] += d0
+        y[1] += d1
+        y[2] += d2
     # tangent: inverse of the series flexibility
     c = Lf / (6.0 * EI)
     f11 = 2.0 * c
     f12 = -c
     f22 = 2.0 * c
-    if act[0]:
-        f11 += 1.0 / kt[0]
-    if act[1]:
-        f22 += 1.0 / kt[1]
-    if act[2]:
-        cs = 1.0 / (kt[2] * Lf * Lf)
+    if act0:
+        f11 += 1.0 / kt0
+    if act1:
+        f22 += 1.0 / kt1
+    if act2:
+        cs = 1.0 / (kt2 * Lf * Lf)
         f11 += cs
         f22 += cs
         f12 += cs
@@ -386,22 +382,20 @@ def _perm(kind, i):
 
 @njit(cache=True)
 def frame_forces(e0, e1, kind, dofs, geom, springs, st, tt, yt, u, Fint, Kb, want_k, mscale,
-                 n, stride, s0, pd):
+                 n, stride, s0, pd, ktan):
     """Internal forces ``Fint`` (nd,) and banded tangent ``Kb`` (nd, bw+1) of one frame at ``u``.
 
     Elements ``e0:e1``; committed spring states ``st``, trial ``tt`` (out), spring deformations
     ``yt`` (in: guess, out: solution). P-Delta: ``pd`` (nj,) = weight above / storey height,
-    storeys ``s0:s0+n``. Returns the number of elements whose local iteration did not converge.
+    storeys ``s0:s0+n``. ``ktan`` (ne, 3): every element's basic tangent (k11, k12, k22), out,
+    from which :func:`assemble_tangent` builds ``Kb`` (here when ``want_k``). Returns the number
+    of elements whose local iteration did not converge.
     """
     Fint[:] = 0.0
-    if want_k:
-        Kb[:, :] = 0.0
-    bw = Kb.shape[1] - 1
     ug = np.zeros(6)
     ul = np.zeros(6)
     fl = np.zeros(6)
     A = np.zeros((2, 4))
-    Kl = np.zeros((6, 6))
     vidx = np.array([1, 2, 4, 5])
     bad = 0
     for e in range(e0, e1):
@@ -420,6 +414,9 @@ def frame_forces(e0, e1, kind, dofs, geom, springs, st, tt, yt, u, Fint, Kb, wan
                                                   yt[e], phia, phib, mscale)
         if not ok:
             bad += 1
+        ktan[e, 0] = k11
+        ktan[e, 1] = k12
+        ktan[e, 2] = k22
         N = EAL * (ul[3] - ul[0])
         fl[0] = -N
         fl[3] = N
@@ -435,8 +432,36 @@ def frame_forces(e0, e1, kind, dofs, geom, springs, st, tt, yt, u, Fint, Kb, wan
             g = dofs[e, gi]
             if g >= 0:
                 Fint[g] += sg * fl[i]
-        if not want_k:
+    # P-Delta on the floor displacements
+    for i in range(n):
+        g = pd[s0 + i]
+        if g == 0.0:
             continue
+        ui = i * stride
+        d = u[ui] - (u[ui - stride] if i > 0 else 0.0)
+        Fint[ui] -= g * d
+        if i > 0:
+            Fint[ui - stride] += g * d
+    if want_k:
+        assemble_tangent(e0, e1, kind, dofs, geom, ktan, Kb, n, stride, s0, pd)
+    return bad
+
+
+@njit(cache=True)
+def assemble_tangent(e0, e1, kind, dofs, geom, ktan, Kb, n, stride, s0, pd):
+    """The banded tangent ``Kb`` (nd, bw+1) of one frame from its elements' basic tangents
+    ``ktan`` (:func:`frame_forces`), the axial springs and P-Delta."""
+    Kb[:, :] = 0.0
+    A = np.zeros((2, 4))
+    Kl = np.zeros((6, 6))
+    vidx = np.array([1, 2, 4, 5])
+    for e in range(e0, e1):
+        k = kind[e]
+        Lf, ra, rb, EAL = geom[e, 0], geom[e, 1], geom[e, 2], geom[e, 4]
+        _chord_map(Lf, ra, rb, A)
+        k11 = ktan[e, 0]
+        k12 = ktan[e, 1]
+        k22 = ktan[e, 2]
         Kl[:, :] = 0.0
         Kl[0, 0] = EAL
         Kl[3, 3] = EAL
@@ -457,29 +482,21 @@ def frame_forces(e0, e1, kind, dofs, geom, springs, st, tt, yt, u, Fint, Kb, wan
                 if cj < 0 or cj > ri:
                     continue
                 Kb[ri, ri - cj] += si * sj * Kl[i, j]
-    # P-Delta on the floor displacements
     for i in range(n):
         g = pd[s0 + i]
         if g == 0.0:
             continue
         ui = i * stride
-        d = u[ui] - (u[ui - stride] if i > 0 else 0.0)
-        Fint[ui] -= g * d
-        if want_k:
-            Kb[ui, 0] -= g
+        Kb[ui, 0] -= g
         if i > 0:
-            Fint[ui - stride] += g * d
-            if want_k:
-                Kb[ui - stride, 0] -= g
-                Kb[ui, stride] += g
-    return bad
+            Kb[ui - stride, 0] -= g
+            Kb[ui, stride] += g
 
 
 @njit(cache=True)
-def band_ldl_solve(K, x):
-    """Solve K y = x in place (x overwritten) for a symmetric K in lower band storage
-    (``K[i, k] = A[i, i - k]``), by LDL^T without pivoting (K is factored in place).
-    Returns False on a zero pivot."""
+def band_ldl_factor(K):
+    """Factor the symmetric K in lower band storage (``K[i, k] = A[i, i - k]``) in place as
+    L D L^T without pivoting. Returns False on a zero pivot."""
     n, w = K.shape
     bw = w - 1
     for i in range(n):
@@ -495,6 +512,14 @@ def band_ldl_solve(K, x):
         if d == 0.0 or not np.isfinite(d):
             return False
         K[i, 0] = d
+    return True
+
+
+@njit(cache=True)
+def band_ldl_back(K, x):
+    """Solve L D L^T y = x in place with the factor of :func:`band_ldl_factor`."""
+    n, w = K.shape
+    bw = w - 1
     for i in range(n):
         t = x[i]
         for kk in range(max(0, i - bw), i):
@@ -507,6 +532,15 @@ def band_ldl_solve(K, x):
         for kk in range(i + 1, min(n, i + bw + 1)):
             t -= K[kk, kk - i] * x[kk]
         x[i] = t
+
+
+@njit(cache=True)
+def band_ldl_solve(K, x):
+    """Solve K y = x in place (x overwritten) for a symmetric K in lower band storage, K factored
+    in place (:func:`band_ldl_factor`, :func:`band_ldl_back`). Returns False on a zero pivot."""
+    if not band_ldl_factor(K):
+        return False
+    band_ldl_back(K, x)
     return True
 
 
@@ -527,8 +561,15 @@ def band_matvec(K, x, y):
 @njit(cache=True)
 def _frame_step(e0, e1, kind, dofs, geom, springs, st, tt, y, yt, u, v, a, un, vn, an, ut, F,
                 Kb, K0, mass_d, rr, vt, cv, dt, ag, a0, a1, n, stride, s0, pd, mscale, fscale,
-                hscale, tol, max_iter):
-    """One Newmark (average acceleration) step of one frame; commits on success (True)."""
+                hscale, tol, max_iter, ktn, ktf, hfac):
+    """One Newmark (average acceleration) step of one frame, full Newton; commits on success
+    (True).
+
+    The effective stiffness K_T + (4/dt^2 + 2 a0/dt) M + (2 a1/dt) K_0 is factored in ``Kb`` only
+    when it changed: ``ktf`` (ne, 3) holds the element tangents it was built from and ``hfac[0]``
+    its step (0: none); an iteration whose element tangents ``ktn`` and step equal those reuses the
+    factor. The matrix would be the same bit for bit, so this is full Newton exactly (the same
+    iterates), without its assembly and factorisation while no spring changes branch."""
     nd = u.size
     c1 = 4.0 / (dt * dt)
     c2 = 2.0 / dt
@@ -542,8 +583,8 @@ def _frame_step(e0, e1, kind, dofs, geom, springs, st, tt, y, yt, u, v, a, un, v
             yt[e, k] = y[e, k]
     ok = False
     for it in range(max_iter + 1):
-        frame_forces(e0, e1, kind, dofs, geom, springs, st, tt, yt, ut, F, Kb, True, mscale, n,
-                     stride, s0, pd)
+        frame_forces(e0, e1, kind, dofs, geom, springs, st, tt, yt, ut, F, Kb, False, mscale, n,
+                     stride, s0, pd, ktn)
         for i in range(nd):
             vt[i] = c2 * (ut[i] - un[i]) - vn[i]
         band_matvec(K0, vt, cv)
@@ -560,14 +601,28 @@ def _frame_step(e0, e1, kind, dofs, geom, springs, st, tt, y, yt, u, v, a, un, v
             break
         if it == max_iter:
             break
-        for i in range(nd):
-            Kb[i, 0] += (c1 + c2 * a0) * mass_d[i]
-        w = K0.shape[1]
-        for i in range(nd):
-            for k in range(w):
-                Kb[i, k] += c2 * a1 * K0[i, k]
-        if not band_ldl_solve(Kb, rr):
-            break
+        same = hfac[0] == dt
+        if same:
+            for e in range(e0, e1):
+                if ktn[e, 0] != ktf[e, 0] or ktn[e, 1] != ktf[e, 1] or ktn[e, 2] != ktf[e, 2]:
+                    same = False
+                    break
+        if not same:
+            assemble_tangent(e0, e1, kind, dofs, geom, ktn, Kb, n, stride, s0, pd)
+            for i in range(nd):
+                Kb[i, 0] += (c1 + c2 * a0) * mass_d[i]
+            w = K0.shape[1]
+            for i in range(nd):
+                for k in range(w):
+                    Kb[i, k] += c2 * a1 * K0[i, k]
+            if not band_ldl_factor(Kb):
+                hfac[0] = 0.0
+                break
+            for e in range(e0, e1):
+                for k in range(3):
+                    ktf[e, k] = ktn[e, k]
+            hfac[0] = dt
+        band_ldl_back(Kb, rr)
         for i in range(nd):
             ut[i] += rr[i]
     if not ok:
@@ -591,6 +646,7 @@ def static_gravity(e0, e1, kind, dofs, geom, springs, st, tt, y, yt, u, F, Kb, n
     nd = u.size
     rr = np.zeros(nd)
     g0 = geom.copy()
+    ktan = np.zeros((geom.shape[0], 3))
     res = 0.0
     for inc in range(1, steps + 1):
         for e in range(e0, e1):
@@ -600,7 +656,7 @@ def static_gravity(e0, e1, kind, dofs, geom, springs, st, tt, y, yt, u, F, Kb, n
                 yt[e, k] = y[e, k]
         for it in range(30):
             frame_forces(e0, e1, kind, dofs, g0, springs, st, tt, yt, u, F, Kb, True, mscale, n,
-                         stride, s0, pd)
+                         stride, s0, pd, ktan)
             res = 0.0
             for i in range(nd):
                 rr[i] = -F[i]
@@ -623,14 +679,15 @@ def run_members(k0, k1, ag_e, ag_n, dt_rec, nsub, max_level, tol, max_iter, dec,
                 sin_t, height, pd, dof_off, el_off, n_lines, kind, dofs, geom, springs, st, y,
                 U, V, Acc, mass_d, K0, band_off, a0, a1, fscale, tt, yt, bs, by, hist, drift_max,
                 drift_dir_max, roof_max, roof_dir_max, t_peak, u_peak, counts, spring_max,
-                first_yield):
+                first_yield, ktn, ktf):
     """Advance every building from record step ``k0`` to ``k1`` (module docstring).
 
     Frame ``f = 2 b + d`` of building ``b`` holds DOFs ``dof_off[f]:dof_off[f+1]`` of ``U, V,
     Acc, mass_d`` and band rows ``band_off[f]:`` of ``K0`` (its initial tangent, (rows, wmax));
     ``spring_max`` (ne, 3) largest |deformation| of every spring, ``first_yield`` (ne, 3) the
     time its deformation first reached the yield (flexure) / ultimate (shear) point, -1 if never;
-    ``tt, yt`` trial and ``bs, by`` backup spring states and deformations (scratch, (ne, 3, ...);
+    ``tt, yt`` trial and ``bs, by`` backup spring states and deformations, ``ktn, ktf`` element
+    tangents now and of the cached factorisation (:func:`_frame_step`) (scratch, (ne, 3, ...);
     each building uses only its own rows).
     Other arguments as :func:`solvers.ocm.kernel.run_window`.
     """
@@ -645,7 +702,8 @@ def run_members(k0, k1, ag_e, ag_n, dt_rec, nsub, max_level, tol, max_iter, dec,
             htot += height[so + i]
         ndm = max(dof_off[2 * b + 1] - dof_off[2 * b], dof_off[2 * b + 2] - dof_off[2 * b + 1])
         wmax = 4 * max(n_lines[2 * b], n_lines[2 * b + 1]) + 3
-        Kfull = np.empty((ndm, wmax))
+        Kfull = np.empty((2, ndm, wmax))  # per direction: the cached factor (_frame_step)
+        hfac = np.zeros(2)
         F = np.empty(ndm)
         un = np.empty(ndm)
         vn = np.empty(ndm)
@@ -676,7 +734,7 @@ def run_members(k0, k1, ag_e, ag_n, dt_rec, nsub, max_level, tol, max_iter, dec,
                 e0 = el_off[f]
                 e1 = el_off[f + 1]
                 w = 4 * m + 3
-                Kb = Kfull[:nd, :w]
+                Kb = Kfull[d, :nd, :w]
                 K0f = K0[band_off[f]:band_off[f] + nd, :w]
                 u = U[d0:d0 + nd]
                 v = V[d0:d0 + nd]
@@ -707,7 +765,8 @@ def run_members(k0, k1, ag_e, ag_n, dt_rec, nsub, max_level, tol, max_iter, dec,
                                            a, un[:nd], vn[:nd], an[:nd], ut[:nd], F[:nd], Kb, K0f,
                                            md, rr[:nd], vt[:nd], cv[:nd], h, g0 + fr * (g1 - g0),
                                            a0[f], a1[f], n, stride, so, pd, fscale[b] * htot,
-                                           fscale[b], fscale[b] * htot, tol, max_iter):
+                                           fscale[b], fscale[b] * htot, tol, max_iter,
+                                           ktn, ktf, hfac[d:d + 1]):
                             ok = False
                             break
                         for i in range(n):
@@ -825,7 +884,8 @@ def frame_initial_state(model: MemberModel, p_delta=True):
                                 np.zeros_like(pd), W * H, W)
         yt[:] = y
         frame_forces(e0, e1, model.el_kind, model.el_dofs, model.el_geom, model.springs, st, tt,
-                     yt, u, F, Kb, True, W * H, n, stride, so, np.zeros_like(pd))
+                     yt, u, F, Kb, True, W * H, n, stride, so, np.zeros_like(pd),
+                     np.zeros((model.el_kind.size, 3)))
         K0s.append(Kb.copy())
         # lateral stiffness: static condensation of the massless joint DOFs
         K = _dense(Kb)
@@ -900,6 +960,8 @@ def simulate_members(model: MemberModel, ag_east, ag_north, dt, opt=None,
     yt = y.copy()
     bs = st.copy()
     by = y.copy()
+    ktn = np.zeros((ne, 3))
+    ktf = np.zeros((ne, 3))
     win = max(1, int(round(opt.window_s / dt)))
     numba.set_parallel_chunksize(1)
     t0 = _time.perf_counter()
@@ -910,7 +972,8 @@ def simulate_members(model: MemberModel, ag_east, ag_north, dt, opt=None,
                     pd, model.dof_off, model.el_off, model.n_lines, model.el_kind,
                     model.el_dofs, model.el_geom, model.springs, st, y, U, V, Acc, mass_d, K0,
                     band_off, a0, a1, fscale, tt, yt, bs, by, hist, drift_max, drift_dir,
-                    roof_max, roof_dir, t_peak, u_peak, counts, spring_max, first_yield)
+                    roof_max, roof_dir, t_peak, u_peak, counts, spring_max, first_yield,
+                    ktn, ktf)
         if progress is not None:
             progress(k1 * dt, nt * dt, _time.perf_counter() - t0)
     residual = np.zeros((nj, 2))

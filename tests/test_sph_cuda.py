@@ -255,7 +255,7 @@ def test_kernels_compile_for_a_device():
     r = subprocess.run([sys.executable, "-m", "solvers.sph.backends.cuda", "9.0"], env=env,
                        capture_output=True, text=True, timeout=900, cwd=ROOT)
     assert r.returncode == 0, r.stderr[-3000:]
-    assert "compiled 46 kernels for sm_90" in r.stdout
+    assert "compiled 50 kernels for sm_90" in r.stdout
 
 
 def test_mpi_rows_are_the_host_format():
@@ -281,8 +281,8 @@ def test_mpi_rows_are_the_host_format():
 
 def test_two_ranks_on_the_device_equal_one_cpu_process(tmp_path):
     """mpiexec -n 2 with --backend cuda (each rank its device; here the simulator): 20 steps of
-    the 170-particle dam break equal to the serial CPU run to 1e-9 m (halo refreshes packed on the
-    device, migration through the host)."""
+    the 170-particle dam break, its column moving, equal to the serial CPU run to 1e-9 m (halo
+    refreshes, migration of particles across the cut and halo appends on the device)."""
     import shutil
 
     from solvers.sph.output import open_frames
@@ -293,6 +293,8 @@ def test_two_ranks_on_the_device_equal_one_cpu_process(tmp_path):
     if mpiexec is None:
         pytest.skip("mpiexec (mpich) not installed")
     arrays, attrs = _dam()
+    # the column moving at 0.5 m/s towards the far wall: fluid crosses the ranks' cut (migration)
+    arrays["vx"] = np.where(arrays["kind"] == 0, 0.5, 0.0)
     path = tmp_path / "dam.nc"
     write_particle_file(path, arrays, attrs)
     env = {**os.environ, "NUMBA_NUM_THREADS": "1", "PYTHONPATH": str(ROOT)}
@@ -310,4 +312,7 @@ def test_two_ranks_on_the_device_equal_one_cpu_process(tmp_path):
         assert err <= 1e-9, f"{k} differs by {err} m"
     import json
 
-    assert json.loads((tmp_path / "gpu2" / "run_info.json").read_text())["domain"]["ranks"] == 2
+    domain = json.loads((tmp_path / "gpu2" / "run_info.json").read_text())["domain"]
+    assert domain["ranks"] == 2
+    # the moving column unbalances the ranks: the tree is rebuilt and particles change rank
+    assert domain["rebuilds"] >= 1, "no rebuild, no migration: not a test of migration"

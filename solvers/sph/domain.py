@@ -4,8 +4,10 @@
 uses :class:`SerialDomain`, whose hooks do nothing. The k-d tree decomposition
 (:class:`~solvers.sph.mpi_domain.KDTreeDomain`) implements the same protocol:
 
-``migrate(state)``                  after a step: hand own particles that left the subdomain to
-                                    their new owner, drop halo copies, rebalance if needed
+``migrate(state, rows)``            after a step: hand own particles that left the subdomain to
+                                    their new owner, drop halo copies, rebalance if needed;
+                                    ``rows``: the backend, through which the particles are read
+                                    (``fetch``, ``pack_rows``), kept and appended where they live
 ``exchange_halos(state, refresh, order)``
                                     before each rate evaluation: append (``refresh=False``, first
                                     evaluation of a step) or update in place (``refresh=True``, the
@@ -46,7 +48,7 @@ class Domain(Protocol):
 
     def attach(self, sim) -> None: ...
 
-    def migrate(self, state) -> None: ...
+    def migrate(self, state, rows=None) -> None: ...
 
     def exchange_halos(self, state, refresh: bool, order: np.ndarray | None = None,
                        rows=None) -> None: ...
@@ -75,7 +77,7 @@ class SerialDomain:
     def attach(self, sim) -> None:
         return None
 
-    def migrate(self, state) -> None:
+    def migrate(self, state, rows=None) -> None:
         return None
 
     def exchange_halos(self, state, refresh: bool, order=None, rows=None) -> None:

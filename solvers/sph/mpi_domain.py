@@ -64,7 +64,8 @@ _pack, _unpack = pack_rows, unpack_rows  # the row format (solvers.sph.state)
 
 
 class _HostRows:
-    """Rows read from and written to the host arrays of the state (the CPU backend's arrays)."""
+    """The state's rows read, written, kept and appended on its host arrays (the CPU backend's
+    arrays; a device backend's methods of the same names do it where its state lives)."""
 
     @staticmethod
     def pack_rows(state, idx, fields) -> np.ndarray:
@@ -74,6 +75,22 @@ class _HostRows:
     def unpack_rows(state, idx, fields, rows) -> None:
         for k, col in unpack_rows(rows, fields).items():
             getattr(state, k)[idx] = col
+
+    @staticmethod
+    def fetch(state, fields) -> None:
+        return None
+
+    @staticmethod
+    def keep(state, mask) -> None:
+        state.keep(mask)
+
+    @staticmethod
+    def append(state, new: dict) -> None:
+        state.append(new)
+
+
+# what migration and the halo search read on the host (a device backend downloads only these)
+DECISION_FIELDS = ("x", "y", "kind", "halo")
 
 
 def _pids(rows, state, idx) -> np.ndarray:
@@ -279,10 +296,14 @@ class KDTreeDomain:
                      c.max(), self.imbalance)
 
     # ------------------------------------------------------------------ hooks
-    def migrate(self, state) -> None:
+    def migrate(self, state, rows=None) -> None:
+        """``rows``: the backend (its ``fetch`` / ``keep`` / ``append`` / ``pack_rows`` act where
+        the state lives; host arrays when None)."""
+        rows = rows or _HostRows
+        rows.fetch(state, DECISION_FIELDS)
         if np.any(state.halo != 0):
-            state.keep(state.halo == 0)
-        self._move(state)
+            rows.keep(state, state.halo == 0)
+        self._move(state, rows=rows)
         c = self._fluid_counts()
         self.imbalance = float(c.max() / c.mean()) if c.mean() > 0 else 1.0
         if self.imbalance <= self.rebalance_threshold:
@@ -293,7 +314,7 @@ class KDTreeDomain:
             self.tree = kdtree.build(state.x[f], state.y[f], self.size,
                                      reduce_sum=lambda v: self.allreduce(v, "sum"),
                                      reduce_max=lambda v: self.allreduce(v, "max"), weights=w)
-            self._move(state, everything=True)
+            self._move(state, everything=True, rows=rows)
             self.rebuilds += 1
             c = self._fluid_counts()
             self.imbalance = float(c.max() / c.mean()) if c.mean() > 0 else 1.0
@@ -316,7 +337,7 @@ class KDTreeDomain:
         t = self.rebalance_threshold
         self._trigger = t if self.imbalance <= t else self.imbalance * t
 
-    def _move(self, state, everything: bool = False) -> None:
+    def _move(self, state, everything: bool = False, rows=_HostRows) -> None:
         """Send own particles outside this rank's rectangle to their owners.
 
         Boundary particles never move, so between rebuilds of the tree only the fluid particles
@@ -333,24 +354,24 @@ class KDTreeDomain:
         go = np.zeros(state.n, bool)
         go[idx] = True
         counts = np.bincount(dest, minlength=self.size).astype(np.int64)
-        rows = _pack(state, idx, MOVE_FIELDS)
-        recv, _ = self._alltoallv(rows, counts, len(MOVE_FIELDS))
+        packed = rows.pack_rows(state, idx, MOVE_FIELDS)
+        recv, _ = self._alltoallv(packed, counts, len(MOVE_FIELDS))
         if idx.size:
-            state.keep(~go)
+            rows.keep(state, ~go)
         if recv.shape[0]:
             new = _unpack(recv, MOVE_FIELDS)
             new["halo"] = np.zeros(recv.shape[0], np.int8)
-            for k in PRIMARY:
-                setattr(state, k, np.ascontiguousarray(np.concatenate([getattr(state, k), new[k]])))
+            rows.append(state, new)
 
     def exchange_halos(self, state, refresh: bool, order: np.ndarray | None = None,
                        rows=None) -> None:
         if not refresh:
-            self._send_halos(state)
+            self._send_halos(state, rows or _HostRows)
         else:
             self._refresh_halos(state, order, rows or _HostRows)
 
-    def _send_halos(self, state) -> None:
+    def _send_halos(self, state, rows=_HostRows) -> None:
+        rows.fetch(state, DECISION_FIELDS)
         own = np.flatnonzero(state.halo == 0)
         r2 = self.radius * self.radius
         idx_list, counts = [], np.zeros(self.size, np.int64)
@@ -360,17 +381,17 @@ class KDTreeDomain:
             idx_list.append(sel)
             counts[r] = sel.size
         idx = np.concatenate(idx_list) if idx_list else np.zeros(0, np.int64)
-        rows = _pack(state, idx, HALO_FIELDS)
-        recv, rcounts = self._alltoallv(rows, counts, len(HALO_FIELDS))
-        self._send_idx, self._send_pid = idx, state.pid[idx].copy()
+        packed = rows.pack_rows(state, idx, HALO_FIELDS)
+        recv, rcounts = self._alltoallv(packed, counts, len(HALO_FIELDS))
+        self._send_idx = idx
+        self._send_pid = packed[:, HALO_FIELDS.index("pid")].view(np.int64).copy()
         self._send_counts, self._recv_counts = counts, rcounts
         self.halo_sent = int(idx.size)
         self._halo_start = state.n
         nh = recv.shape[0]
         new = _unpack(recv, HALO_FIELDS)
         new["halo"] = np.ones(nh, np.int8)
-        for k in PRIMARY:
-            setattr(state, k, np.ascontiguousarray(np.concatenate([getattr(state, k), new[k]])))
+        rows.append(state, new)
         self._halo_slots = np.arange(self._halo_start, state.n)
         self._halo_pid = new["pid"]
 

@@ -288,11 +288,9 @@ class Simulation:
     def step(self) -> float:
         """Advance one time step; returns dt. Raises :class:`SPHError` on a blow-up."""
         s = self.state
-        if self.domain.size > 1:
-            self.backend.to_host(s)
-            self.domain.migrate(s)
-            self.domain.exchange_halos(s, refresh=False)
-            self.backend.from_host(s)
+        if self.domain.size > 1:  # through the backend: a device backend moves only the rows
+            self.domain.migrate(s, rows=self.backend)
+            self.domain.exchange_halos(s, refresh=False, rows=self.backend)
         self._sort()
         self._set_boundary()
         self._evaluate()

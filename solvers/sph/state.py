@@ -80,6 +80,11 @@ class ParticleState:
         for k in PRIMARY:
             setattr(self, k, np.ascontiguousarray(getattr(self, k)[mask]))
 
+    def append(self, new: dict) -> None:
+        """Append particles (``new``: an array of every PRIMARY field) at the end (MPI)."""
+        for k in PRIMARY:
+            setattr(self, k, np.ascontiguousarray(np.concatenate([getattr(self, k), new[k]])))
+
 
 def pack_rows(state, idx: np.ndarray, fields) -> np.ndarray:
     """The rows that MPI sends: ``(len(idx), len(fields))`` float64, one column per field;

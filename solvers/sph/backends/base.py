@@ -78,5 +78,14 @@ class Backend(Protocol):
     def unpack_rows(self, state, idx: np.ndarray, fields, rows: np.ndarray) -> None:
         """Write rows of :meth:`pack_rows`' format into the particles at ``idx``."""
 
+    def fetch(self, state, fields) -> None:
+        """Make the host arrays of ``fields`` current (the others may stay stale)."""
+
+    def keep(self, state, mask: np.ndarray) -> None:
+        """Keep only the particles where ``mask`` (host, current order) is true (MPI migration)."""
+
+    def append(self, state, new: dict) -> None:
+        """Append particles (``new``: host arrays of every PRIMARY field) at the end."""
+
     def pressure(self, state) -> np.ndarray:
         """Tait pressure (Pa) of every particle held, on the host."""

@@ -179,5 +179,14 @@ class CPUBackend:
         for k, col in unpack_rows(rows, fields).items():
             getattr(state, k)[idx] = col
 
+    def fetch(self, state, fields) -> None:
+        return None
+
+    def keep(self, state, mask) -> None:
+        state.keep(mask)
+
+    def append(self, state, new) -> None:
+        state.append(new)
+
     def pressure(self, state) -> np.ndarray:
         return K.tait_pressure(state.rho, self.rho0, self.b_coef, self.gamma)

@@ -19,8 +19,10 @@ block). Only scalars cross to the host per step; the arrays cross in :meth:`CUDA
 (frames, checkpoints, probes, loads, error messages) and :meth:`CUDABackend.from_host` (start,
 removal, restart). MPI, one GPU per rank (:func:`select_device`): the halo refresh before the
 second evaluation and after the wall densities moves only the halo rows, gathered and scattered on
-the device (:meth:`CUDABackend.pack_rows`, :meth:`CUDABackend.unpack_rows`); the migration and the
-new halo copies at the start of a step still go through the host (the whole state, once per step).
+the device (:meth:`CUDABackend.pack_rows`, :meth:`CUDABackend.unpack_rows`); migration and the new
+halo copies at the start of a step download the fields the decomposition decides by (x, y, kind,
+halo: 18 of the 74 bytes of a particle) and the rows that leave, and keep and append on the device
+(:meth:`CUDABackend.fetch`, :meth:`CUDABackend.keep`, :meth:`CUDABackend.append`).
 
 ``precision``: ``double`` (float64 state) or ``single`` (float32 state, positions included, and
 float32 constants; numba types Python float literals as float64, so the pair arithmetic is mixed and
@@ -190,6 +192,19 @@ if cuda is not None:
             nkind[i] = kind[j]
             npid[i] = pid[j]
             nhalo[i] = halo[j]
+
+    @cuda.jit
+    def _k_copy(src, dst):
+        i = cuda.grid(1)
+        if i < src.shape[0]:
+            dst[i] = src[i]
+
+    @cuda.jit
+    def _k_copy_to(src, dst, offset):
+        """dst[offset + i] = src[i] (appending rows)."""
+        i = cuda.grid(1)
+        if i < src.shape[0]:
+            dst[offset + i] = src[i]
 
     @cuda.jit
     def _k_take_col(src, idx, out, col):
@@ -633,17 +648,56 @@ class CUDABackend:
         return self.ftype if PRIMARY[k] is np.float64 else PRIMARY[k]
 
     def from_host(self, state) -> None:
-        n = state.n
         for k in PRIMARY:
             self.d[k] = cuda.to_device(np.ascontiguousarray(getattr(state, k), self._dtype(k)))
+        self._resize(state.n)
+        self.dirty = False
+
+    def _resize(self, n: int) -> None:
+        """Scratch and sort buffers for ``n`` particles (kept when the count is unchanged: the
+        predictor's t^n copies must survive a halo refresh)."""
         if n != self.n or not self.w:
             self.n = n
             self.w = {k: cuda.device_array(max(n, 1), self.ftype) for k in WORK_FLOATS}
             self.w["cell"] = cuda.device_array(max(n, 1), np.int32)
             self.w["perm"] = cuda.device_array(max(n, 1), np.int32)
             self.swap = {k: cuda.device_array(max(n, 1), self._dtype(k)) for k in PRIMARY}
-        self.dirty = False
         self._host_cells = None
+
+    # MPI migration and new halo copies, where the state lives: the host learns the decision fields
+    # (fetch) and the received rows; the device keeps and appends; the host's other fields stay
+    # stale (dirty) until to_host
+    def fetch(self, state, fields) -> None:
+        for k in fields:
+            setattr(state, k, self.d[k].copy_to_host().astype(PRIMARY[k], copy=False))
+
+    def keep(self, state, mask) -> None:
+        idx = np.flatnonzero(mask).astype(np.int32)
+        state.keep(mask)
+        m = idx.size
+        old = [self.d[k] for k in PRIMARY]
+        new = [cuda.device_array(max(m, 1), self._dtype(k)) for k in PRIMARY]
+        if m:
+            _k_gather_state[_blocks(m), TPB](cuda.to_device(idx), *old, *new)
+        for k, a in zip(PRIMARY, new):
+            self.d[k] = a[:m]
+        self._resize(m)
+        self.dirty = True
+
+    def append(self, state, new: dict) -> None:
+        n = self.n
+        m = int(np.size(new["x"]))
+        state.append(new)
+        for k in PRIMARY:
+            a = cuda.device_array(n + m, self._dtype(k))
+            if n:
+                _k_copy[_blocks(n), TPB](self.d[k], a)
+            if m:
+                _k_copy_to[_blocks(m), TPB](cuda.to_device(np.ascontiguousarray(
+                    new[k], self._dtype(k))), a, n)
+            self.d[k] = a
+        self._resize(n + m)
+        self.dirty = True
 
     def to_host(self, state) -> None:
         if not self.dirty:
@@ -908,6 +962,8 @@ def kernel_signatures(precision: str = "double") -> dict:
     return {
         "_k_zero3": (I4, I4, I4),
         "_k_gather_state": (I4,) + state + state,
+        "_k_copy": (F, F),
+        "_k_copy_to": (F, F, 1),
         "_k_take_col": (F, I8, np.zeros((2, 2)), 1),
         "_k_put_col": (F, I8, np.zeros((2, 2)), 1),
         "_k_take": (I8, I8, I8),

@@ -273,10 +273,60 @@ def compute_rates(x, y, z, vx, vy, vz, rho, pr2, mass, kind, halo,
 # predictor-corrector (Monaghan 1989/1994): midpoint form with two rate evaluations per step
 # ----------------------------------------------------------------------------------------------
 
+@njit(inline="always")
+def predict_particle(i, hd, x, y, z, vx, vy, vz, rho, kind, x0, y0, z0, vx0, vy0, vz0, rho0s,
+                     ax, ay, az, drho, xsx, xsy, xsz, rho_floor_b):
+    """Particle ``i`` (own) saved at t^n and advanced by ``hd`` = dt/2 with its rates; returns its
+    squared displacement (0 for a boundary particle). Both backends' predictors."""
+    rho0s[i] = rho[i]
+    rho[i] = rho[i] + hd * drho[i]
+    if kind[i] != FLUID:
+        rho[i] = max(rho[i], rho_floor_b)
+        return 0.0
+    x0[i] = x[i]
+    y0[i] = y[i]
+    z0[i] = z[i]
+    vx0[i] = vx[i]
+    vy0[i] = vy[i]
+    vz0[i] = vz[i]
+    ddx = hd * (vx[i] + xsx[i])
+    ddy = hd * (vy[i] + xsy[i])
+    ddz = hd * (vz[i] + xsz[i])
+    x[i] += ddx
+    y[i] += ddy
+    z[i] += ddz
+    vx[i] += hd * ax[i]
+    vy[i] += hd * ay[i]
+    vz[i] += hd * az[i]
+    return ddx * ddx + ddy * ddy + ddz * ddz
+
+
+@njit(inline="always")
+def correct_particle(i, dt, x, y, z, vx, vy, vz, rho, kind, x0, y0, z0, vx0, vy0, vz0, rho0s,
+                     ax, ay, az, drho, xsx, xsy, xsz, rho_floor_b):
+    """Particle ``i`` (own) advanced from its t^n state by ``dt`` with the mid-step rates (x with
+    the mid-step velocity + XSPH); returns its squared displacement. Both backends' correctors."""
+    rho[i] = rho0s[i] + dt * drho[i]
+    if kind[i] != FLUID:
+        rho[i] = max(rho[i], rho_floor_b)
+        return 0.0
+    ddx = dt * (vx[i] + xsx[i])
+    ddy = dt * (vy[i] + xsy[i])
+    ddz = dt * (vz[i] + xsz[i])
+    x[i] = x0[i] + ddx
+    y[i] = y0[i] + ddy
+    z[i] = z0[i] + ddz
+    vx[i] = vx0[i] + dt * ax[i]
+    vy[i] = vy0[i] + dt * ay[i]
+    vz[i] = vz0[i] + dt * az[i]
+    return ddx * ddx + ddy * ddy + ddz * ddz
+
+
 @njit(cache=True, parallel=True)
 def predictor(dt, x, y, z, vx, vy, vz, rho, kind, halo,
               x0, y0, z0, vx0, vy0, vz0, rho0s, ax, ay, az, drho, xsx, xsy, xsz, rho_floor_b):
-    """Save the state at t^n and advance to t^n + dt/2 with the rates at t^n.
+    """Save the state at t^n and advance to t^n + dt/2 with the rates at t^n
+    (:func:`predict_particle`).
 
     Boundary densities are kept >= ``rho_floor_b`` (rho0, or 0 to switch it off): a wall that the
     water leaves would otherwise fall below rho0, pull with negative pressure and absorb fluid
@@ -289,34 +339,16 @@ def predictor(dt, x, y, z, vx, vy, vz, rho, kind, halo,
     for i in prange(x.shape[0]):
         if halo[i] != 0:
             continue
-        rho0s[i] = rho[i]
-        rho[i] = rho[i] + hd * drho[i]
-        if kind[i] != FLUID:
-            rho[i] = max(rho[i], rho_floor_b)
-            continue
-        x0[i] = x[i]
-        y0[i] = y[i]
-        z0[i] = z[i]
-        vx0[i] = vx[i]
-        vy0[i] = vy[i]
-        vz0[i] = vz[i]
-        ddx = hd * (vx[i] + xsx[i])
-        ddy = hd * (vy[i] + xsy[i])
-        ddz = hd * (vz[i] + xsz[i])
-        x[i] += ddx
-        y[i] += ddy
-        z[i] += ddz
-        vx[i] += hd * ax[i]
-        vy[i] += hd * ay[i]
-        vz[i] += hd * az[i]
-        dmax = max(dmax, ddx * ddx + ddy * ddy + ddz * ddz)
+        dmax = max(dmax, predict_particle(i, hd, x, y, z, vx, vy, vz, rho, kind, x0, y0, z0, vx0,
+                                          vy0, vz0, rho0s, ax, ay, az, drho, xsx, xsy, xsz,
+                                          rho_floor_b))
     return dmax
 
 
 @njit(cache=True, parallel=True)
 def corrector(dt, x, y, z, vx, vy, vz, rho, kind, halo,
               x0, y0, z0, vx0, vy0, vz0, rho0s, ax, ay, az, drho, xsx, xsy, xsz, rho_floor_b):
-    """Advance t^n -> t^n + dt with the rates at t^n + dt/2 (x with the mid-step velocity + XSPH).
+    """Advance t^n -> t^n + dt with the rates at t^n + dt/2 (:func:`correct_particle`).
 
     Returns the largest squared displacement over the whole step (m^2).
     """
@@ -324,20 +356,9 @@ def corrector(dt, x, y, z, vx, vy, vz, rho, kind, halo,
     for i in prange(x.shape[0]):
         if halo[i] != 0:
             continue
-        rho[i] = rho0s[i] + dt * drho[i]
-        if kind[i] != FLUID:
-            rho[i] = max(rho[i], rho_floor_b)
-            continue
-        ddx = dt * (vx[i] + xsx[i])
-        ddy = dt * (vy[i] + xsy[i])
-        ddz = dt * (vz[i] + xsz[i])
-        x[i] = x0[i] + ddx
-        y[i] = y0[i] + ddy
-        z[i] = z0[i] + ddz
-        vx[i] = vx0[i] + dt * ax[i]
-        vy[i] = vy0[i] + dt * ay[i]
-        vz[i] = vz0[i] + dt * az[i]
-        dmax = max(dmax, ddx * ddx + ddy * ddy + ddz * ddz)
+        dmax = max(dmax, correct_particle(i, dt, x, y, z, vx, vy, vz, rho, kind, x0, y0, z0, vx0,
+                                          vy0, vz0, rho0s, ax, ay, az, drho, xsx, xsy, xsz,
+                                          rho_floor_b))
     return dmax
 
 

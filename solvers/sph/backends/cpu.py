@@ -20,6 +20,19 @@ from ..state import Workspace, pack_rows, unpack_rows
 PARALLEL_CHUNK = 8  # blocks of 64 particles per dynamic chunk of the rate loop
 
 
+def host_cell_order(state, origin, counts, inv_cell):
+    """``(order, cell_start)`` of the host arrays' positions, the state left as it is."""
+    s = state
+    ncx, ncy, ncz = counts
+    ncells = ncx * ncy * ncz
+    cell = np.empty(s.n, np.int32)
+    order = np.empty(s.n, np.int32)
+    start = np.zeros(ncells + 1, np.int32)
+    K.cell_indices(s.x, s.y, s.z, origin[0], origin[1], origin[2], inv_cell, ncx, ncy, ncz, cell)
+    K.counting_sort(cell, s.kind, ncells, order, start, np.zeros(ncells + 1, np.int32))
+    return order, start
+
+
 class CPUBackend:
     """Host arrays, numba kernels.
 
@@ -91,15 +104,7 @@ class CPUBackend:
         return self.cell_start
 
     def cell_order(self, state, origin, counts, inv_cell):
-        s = state
-        ncx, ncy, ncz = counts
-        ncells = ncx * ncy * ncz
-        cell = np.empty(s.n, np.int32)
-        order = np.empty(s.n, np.int32)
-        start = np.zeros(ncells + 1, np.int32)
-        K.cell_indices(s.x, s.y, s.z, origin[0], origin[1], origin[2], inv_cell, ncx, ncy, ncz, cell)
-        K.counting_sort(cell, s.kind, ncells, order, start, np.zeros(ncells + 1, np.int32))
-        return order, start
+        return host_cell_order(state, origin, counts, inv_cell)
 
     # ------------------------------------------------------------------ rates
     def boundary_densities(self, state, walls) -> int:

@@ -442,8 +442,8 @@ if cuda is not None:
     @cuda.jit
     def _k_predictor(dt, x, y, z, vx, vy, vz, rho, kind, halo, x0, y0, z0, vx0, vy0, vz0, rho0s,
                      ax, ay, az, drho, xsx, xsy, xsz, rho_floor_b, out):
-        """:func:`solvers.sph.kernels.predictor` for RED_CH particles per thread (coalesced: k TPB
-        apart); the largest squared motion to out[0]."""
+        """:func:`solvers.sph.kernels.predict_particle` for RED_CH particles per thread
+        (coalesced: k TPB apart); the largest squared motion to out[0]."""
         sh = cuda.shared.array((1, TPB), f8)
         t = cuda.threadIdx.x
         first = cuda.blockIdx.x * TPB * RED_CH + t
@@ -451,29 +451,10 @@ if cuda is not None:
         dmax = 0.0
         for k in range(RED_CH):
             i = first + k * TPB
-            if i >= x.shape[0] or halo[i] != 0:
-                continue
-            rho0s[i] = rho[i]
-            rho[i] = rho[i] + hd * drho[i]
-            if kind[i] != FLUID:
-                rho[i] = max(rho[i], rho_floor_b)
-                continue
-            x0[i] = x[i]
-            y0[i] = y[i]
-            z0[i] = z[i]
-            vx0[i] = vx[i]
-            vy0[i] = vy[i]
-            vz0[i] = vz[i]
-            ddx = hd * (vx[i] + xsx[i])
-            ddy = hd * (vy[i] + xsy[i])
-            ddz = hd * (vz[i] + xsz[i])
-            x[i] += ddx
-            y[i] += ddy
-            z[i] += ddz
-            vx[i] += hd * ax[i]
-            vy[i] += hd * ay[i]
-            vz[i] += hd * az[i]
-            dmax = max(dmax, ddx * ddx + ddy * ddy + ddz * ddz)
+            if i < x.shape[0] and halo[i] == 0:
+                dmax = max(dmax, K.predict_particle(i, hd, x, y, z, vx, vy, vz, rho, kind, x0, y0,
+                                                    z0, vx0, vy0, vz0, rho0s, ax, ay, az, drho,
+                                                    xsx, xsy, xsz, rho_floor_b))
         sh[0, t] = dmax
         _tree(sh, t, (1,))
         _publish(sh, t, (1,), out)
@@ -481,20 +462,11 @@ if cuda is not None:
     @cuda.jit
     def _k_corrector(dt, x, y, z, vx, vy, vz, rho, kind, halo, x0, y0, z0, vx0, vy0, vz0, rho0s,
                      ax, ay, az, drho, xsx, xsy, xsz, rho_floor_b):
-        """:func:`solvers.sph.kernels.corrector`."""
+        """:func:`solvers.sph.kernels.correct_particle`."""
         i = cuda.grid(1)
-        if i >= x.shape[0] or halo[i] != 0:
-            return
-        rho[i] = rho0s[i] + dt * drho[i]
-        if kind[i] != FLUID:
-            rho[i] = max(rho[i], rho_floor_b)
-            return
-        x[i] = x0[i] + dt * (vx[i] + xsx[i])
-        y[i] = y0[i] + dt * (vy[i] + xsy[i])
-        z[i] = z0[i] + dt * (vz[i] + xsz[i])
-        vx[i] = vx0[i] + dt * ax[i]
-        vy[i] = vy0[i] + dt * ay[i]
-        vz[i] = vz0[i] + dt * az[i]
+        if i < x.shape[0] and halo[i] == 0:
+            K.correct_particle(i, dt, x, y, z, vx, vy, vz, rho, kind, x0, y0, z0, vx0, vy0, vz0,
+                               rho0s, ax, ay, az, drho, xsx, xsy, xsz, rho_floor_b)
 
     # ------------------------------------------------------------------ reductions
     # RED_CH values per thread, k TPB apart (coalesced), then one tree per block over every
@@ -779,16 +751,11 @@ class CUDABackend:
         return self._host_cells
 
     def cell_order(self, state, origin, counts, inv_cell):
+        """On the host (probes and loads after particles left, a rare path)."""
+        from .cpu import host_cell_order
+
         self.to_host(state)
-        s = state
-        ncx, ncy, ncz = counts
-        ncells = ncx * ncy * ncz
-        cell = np.empty(s.n, np.int32)
-        order = np.empty(s.n, np.int32)
-        start = np.zeros(ncells + 1, np.int32)
-        K.cell_indices(s.x, s.y, s.z, origin[0], origin[1], origin[2], inv_cell, ncx, ncy, ncz, cell)
-        K.counting_sort(cell, s.kind, ncells, order, start, np.zeros(ncells + 1, np.int32))
-        return order, start
+        return host_cell_order(state, origin, counts, inv_cell)
 
     # ------------------------------------------------------------------ rates
     def boundary_densities(self, state, walls) -> int:

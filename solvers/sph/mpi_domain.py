@@ -60,9 +60,6 @@ MOVE_FIELDS = tuple(k for k in PRIMARY if k != "halo")
 _OPS = ("sum", "max", "min")
 
 
-_pack, _unpack = pack_rows, unpack_rows  # the row format (solvers.sph.state)
-
-
 class _HostRows:
     """The state's rows read, written, kept and appended on its host arrays (the CPU backend's
     arrays; a device backend's methods of the same names do it where its state lives)."""
@@ -359,7 +356,7 @@ class KDTreeDomain:
         if idx.size:
             rows.keep(state, ~go)
         if recv.shape[0]:
-            new = _unpack(recv, MOVE_FIELDS)
+            new = unpack_rows(recv, MOVE_FIELDS)
             new["halo"] = np.zeros(recv.shape[0], np.int8)
             rows.append(state, new)
 
@@ -389,7 +386,7 @@ class KDTreeDomain:
         self.halo_sent = int(idx.size)
         self._halo_start = state.n
         nh = recv.shape[0]
-        new = _unpack(recv, HALO_FIELDS)
+        new = unpack_rows(recv, HALO_FIELDS)
         new["halo"] = np.ones(nh, np.int8)
         rows.append(state, new)
         self._halo_slots = np.arange(self._halo_start, state.n)

@@ -976,7 +976,14 @@ if __name__ == "__main__":  # python -m solvers.sph.backends.cuda [major.minor]:
     import sys
     import time
 
-    cc = tuple(int(v) for v in (sys.argv[1] if len(sys.argv) > 1 else "9.0").split("."))
+    arg = sys.argv[1] if len(sys.argv) > 1 else "9.0"
+    try:
+        cc = tuple(int(v) for v in arg.split("."))
+        if len(cc) != 2:
+            raise ValueError(arg)
+    except ValueError:
+        raise SystemExit(f"compute capability {arg!r}: give MAJOR.MINOR, e.g. 9.0 (H100, H200) or "
+                         "8.0 (A100)") from None
     t0 = time.perf_counter()
     sizes = compile_all(cc)
     for (precision, name), n in sizes.items():

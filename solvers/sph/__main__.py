@@ -87,6 +87,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "written from this particle file (same SHA-256) with the same options; "
                         "otherwise start afresh and log why (the workflow's run_sph uses this)")
     r.add_argument("--probes", default=None, help="probe CSV (name,quantity,x,y,z)")
+    r.add_argument("--open-boundaries", default=None, metavar="SPEC.json",
+                   help="inflow / outflow zones and their forcing (solvers/sph/open_boundaries.py)")
     r.add_argument("--probe-interval", type=float, default=None,
                    help="simulated seconds between probe samples (default: every step)")
     r.add_argument("--interpolation", choices=("linear", "shepard"), default="linear",
@@ -238,18 +240,22 @@ def cmd_run(a) -> int:
                       loads_interval=a.loads_interval, loads=not a.no_loads,
                       interpolation=a.interpolation)
     probes = Probes.from_csv(a.probes, a.interpolation) if a.probes else None
+    from .open_boundaries import OpenBoundaries
+
+    open_given = OpenBoundaries.from_file(a.open_boundaries) if a.open_boundaries else None
     restart = None
     if resume_from is not None:
         ck, d, meta = resume_from
         stored = SPHParams.from_dict(meta["params"])
-        differs = option_differences(given, stored)
+        differs = option_differences(given, stored) + open_differences(open_given, d)
         if differs or c0_auto != bool(meta.get("c0_auto")):
             log.info("--resume: not resuming from %s (%s): starting afresh", ck,
                      differs[0] if differs else "--c0 auto here and there differ")
             resume_from = None
     if a.restart and resume_from is None:
         resume_from = load_newest_checkpoint(a.restart, log)
-        differs = option_differences(given, SPHParams.from_dict(resume_from[2]["params"]))
+        differs = (option_differences(given, SPHParams.from_dict(resume_from[2]["params"]))
+                   + (open_differences(open_given, resume_from[1]) if open_given else []))
         if differs:
             raise ValueError(f"--restart {resume_from[0]}: {differs[0]}; a restart continues with "
                              "the stored options -- fix: drop it")
@@ -268,7 +274,8 @@ def cmd_run(a) -> int:
                      f"{int(d.get('domain_nranks', 0)) or 'an unknown number of'} ranks)")
         stored.c0 = float(d["c0"])
         sim = Simulation(state, meta["attrs"], stored, domain=domain, source=meta["source"],
-                         walls=WallTable.from_checkpoint(d))
+                         walls=WallTable.from_checkpoint(d),
+                         open_boundaries=OpenBoundaries.from_checkpoint(d, str(ck)))
         sim.restore_clock(d)
         if Path(a.particles).resolve() != Path(meta["source"]).resolve():
             log.warning("restart: the checkpoint was made from %s, not %s", meta["source"],
@@ -277,7 +284,8 @@ def cmd_run(a) -> int:
         log.info("restart from %s: t=%.9g s, step %d", ck, sim.t, sim.step_count)
     else:
         params = SPHParams(**given)
-        sim = Simulation.from_particle_file(a.particles, params, domain=domain, c0_auto=c0_auto)
+        sim = Simulation.from_particle_file(a.particles, params, domain=domain, c0_auto=c0_auto,
+                                            open_boundaries=open_given)
     sim.source_digest = digest
     sim.c0_auto = c0_auto
     if sim.t >= opts.end_time:
@@ -311,6 +319,19 @@ def option_differences(given: dict, stored) -> list[str]:
                 tuple(sv) if isinstance(sv, (list, tuple)) else sv):
             out.append(f"option {k}={v!r} differs from the checkpoint's {sv!r}")
     return out
+
+
+def open_differences(given, d: dict) -> list[str]:
+    """'the open boundaries differ ...' when ``--open-boundaries`` names other zones or forcing
+    than the checkpoint ``d`` holds (or the checkpoint has none, or it has some and none is given)."""
+    import json
+
+    stored = json.loads(bytes(d["ob_spec_json"]).decode()) if "ob_spec_json" in d else None
+    mine = given.spec if given is not None else None
+    if mine == stored:
+        return []
+    return ["the open boundaries (--open-boundaries) differ from the checkpoint's "
+            f"({'none' if stored is None else 'its own specification'})"]
 
 
 def resumable(work: Path, particles, digest) -> tuple[tuple | None, str]:

@@ -48,7 +48,7 @@ from numba import njit, prange
 
 from . import physics as P
 from .params import BOUNDARY_METHODS, MDBC_EXTRAPOLATION  # noqa: F401 (the options)
-from .physics import FASTMATH, FLUID
+from .physics import BOUNDARY, FASTMATH, FLUID
 
 # kernel sum below which a ghost point counts as barely wetted (DualSPHysics' mDBC2: 0.1)
 MDBC_MIN_KERNEL_SUM = 0.1
@@ -78,7 +78,7 @@ class WallTable:
 
         if not has_wall_geometry(arrays):
             return None
-        b = np.flatnonzero(np.asarray(kind) != FLUID)
+        b = np.flatnonzero(np.asarray(kind) == BOUNDARY)
         pid = np.arange(len(kind)) if pid is None else np.asarray(pid)
         wall = np.column_stack([np.asarray(arrays[f"wall_{a}"])[b] for a in "xyz"])
         area = np.column_stack([np.asarray(arrays[f"area_{a}"])[b] for a in "xyz"])
@@ -225,7 +225,7 @@ def mdbc_densities(x, y, z, rho, mass, kind, halo, pid, slot, wall, cell_start, 
     for b in prange(nblocks):
         A = np.empty((4, 5))
         for i in range(b * BLOCK, min(n, (b + 1) * BLOCK)):
-            if halo[i] != 0 or kind[i] == FLUID:
+            if halo[i] != 0 or kind[i] != BOUNDARY:
                 continue
             changed, rb, fb = mdbc_target(
                 i, x, y, z, rho, mass, kind, pid, slot, wall, cell_start, fluid_before, near_fluid,
@@ -295,7 +295,7 @@ def adami_densities(x, y, z, rho, mass, kind, halo, cell_start, fluid_before,
     empty = np.zeros(nblocks, np.int64)
     for b in prange(nblocks):
         for i in range(b * BLOCK, min(n, (b + 1) * BLOCK)):
-            if halo[i] != 0 or kind[i] == FLUID:
+            if halo[i] != 0 or kind[i] != BOUNDARY:
                 continue
             rb, e = adami_target(i, x, y, z, rho, mass, kind, cell_start, fluid_before, near_fluid,
                                  ncx, ncy, ncz, ox, oy, oz, inv_cs, reach, C, rho_min)

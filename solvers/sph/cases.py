@@ -312,6 +312,38 @@ def dam_break_2d(column_width=0.1, dx=0.005, hdx=1.3, tank_length=None, column_h
                      case=case, wet_bed=wet_bed, obstacles=obstacles)
 
 
+def flume_2d(length=4.0, depth=0.5, dx=0.025, hdx=1.3, layers=4, wall_height=None, c0=None,
+             case="flume_2d"):
+    """2D flume of still water ``depth`` deep and ``length`` long (x-z plane) for open boundaries:
+    the inflow line is ``layers`` spacings from the left wall (attribute ``inflow_x``), the outflow
+    line as far from the right wall (``outflow_x``); :func:`flume_open_boundaries` gives the
+    specification. The walls rise to ``wall_height`` (default 2 x depth); ``c0`` (m/s) replaces the
+    still water's estimate (10 sqrt(2 g H)) where the forcing is faster."""
+    top = wall_height if wall_height is not None else dx * math.ceil(2.0 * depth / dx - 1e-9)
+    arrays, attrs = tank_case(2, ((0.0, 0.0, 0.0), (length, 0.0, top)),
+                              ((0.0, 0.0, 0.0), (length, 0.0, depth)), dx, hdx, case=case)
+    attrs["inflow_x"] = layers * dx
+    attrs["outflow_x"] = length - layers * dx
+    attrs["flume_layers"] = layers
+    attrs["still_level"] = depth
+    if c0 is not None:
+        attrs["c0"] = float(c0)
+    return arrays, attrs
+
+
+def flume_open_boundaries(attrs, forcing: dict, outflow: bool = True) -> dict:
+    """The open-boundary specification (:mod:`solvers.sph.open_boundaries`) of a :func:`flume_2d`:
+    an inflow at ``inflow_x`` driven by ``forcing`` and, with ``outflow``, an outflow at
+    ``outflow_x``."""
+    layers = int(attrs["flume_layers"])
+    spec = {"inflow": [{"name": "left", "p0": [float(attrs["inflow_x"]), 0.0],
+                        "normal": [1.0, 0.0], "layers": layers, "bed": 0.0, "forcing": forcing}]}
+    if outflow:
+        spec["outflow"] = [{"name": "right", "p0": [float(attrs["outflow_x"]), 0.0],
+                            "normal": [1.0, 0.0], "layers": layers}]
+    return spec
+
+
 # 2D dam breaks against a wall with measured wall pressures: a column 2H wide and H high at one end of
 # a tank 5.366 H long. Sensors on the far wall: name -> height of the sensor's centre above the floor
 # (m), with the sensor's size (m). Buchner (2002) / Zhou et al. (1999) / Marrone et al. (2011): H =

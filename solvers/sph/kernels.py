@@ -32,7 +32,7 @@ import numpy as np
 from numba import njit, prange
 
 from . import physics as P
-from .physics import BOUNDARY, FASTMATH, FLUID, kernel_sigma  # noqa: F401  (re-exported)
+from .physics import BOUNDARY, FASTMATH, FLUID, INLET, OUTLET, kernel_sigma  # noqa: F401  (re-exported)
 
 
 @njit(cache=True)
@@ -187,9 +187,10 @@ def compute_rates(x, y, z, vx, vy, vz, rho, pr2, mass, kind, halo,
                 continue
             c = cell[i]
             is_fluid = kind[i] == FLUID
-            if not is_fluid and (near_fluid[c] == 0 or C.dbc == 0.0):
+            if not is_fluid and (near_fluid[c] == 0 or C.dbc == 0.0 or kind[i] != BOUNDARY):
                 # no fluid within reach: the continuity sum below would add exactly nothing; or a
-                # wall treatment sets the boundary density (mdbc)
+                # wall treatment sets the boundary density (mdbc); or an open boundary's buffer
+                # particle, whose state is imposed
                 _boundary_rates(i, 0.0, drho, ax, ay, az, xsx, xsy, xsz)
                 continue
             ix = c % ncx
@@ -281,7 +282,8 @@ def predict_particle(i, hd, x, y, z, vx, vy, vz, rho, kind, x0, y0, z0, vx0, vy0
     rho0s[i] = rho[i]
     rho[i] = rho[i] + hd * drho[i]
     if kind[i] != FLUID:
-        rho[i] = max(rho[i], rho_floor_b)
+        if kind[i] == BOUNDARY:
+            rho[i] = max(rho[i], rho_floor_b)
         return 0.0
     x0[i] = x[i]
     y0[i] = y[i]
@@ -308,7 +310,8 @@ def correct_particle(i, dt, x, y, z, vx, vy, vz, rho, kind, x0, y0, z0, vx0, vy0
     the mid-step velocity + XSPH); returns its squared displacement. Both backends' correctors."""
     rho[i] = rho0s[i] + dt * drho[i]
     if kind[i] != FLUID:
-        rho[i] = max(rho[i], rho_floor_b)
+        if kind[i] == BOUNDARY:
+            rho[i] = max(rho[i], rho_floor_b)
         return 0.0
     ddx = dt * (vx[i] + xsx[i])
     ddy = dt * (vy[i] + xsy[i])

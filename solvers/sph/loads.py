@@ -58,7 +58,7 @@ class Loads:
         nb = self.bodies.size
         sums = np.zeros((nb, 8))     # F (3), M (3), wetted area, any face
         pmax = np.full(nb, -np.inf)
-        own = np.flatnonzero((s.halo == 0) & (s.kind != 0))
+        own = np.flatnonzero((s.halo == 0) & (s.kind == 1))
         slot = w.slot[s.pid[own]]
         ok = slot >= 0
         own, slot = own[ok], slot[ok]

@@ -49,7 +49,7 @@ import time
 import numpy as np
 
 from . import kdtree
-from .kernels import FLUID
+from .kernels import BOUNDARY, FLUID
 from .state import PRIMARY, pack_rows, unpack_rows
 
 log = logging.getLogger("solvers.sph")
@@ -342,7 +342,7 @@ class KDTreeDomain:
         if everything:
             cand = np.arange(state.n)
         else:
-            cand = np.flatnonzero(state.kind == FLUID)
+            cand = np.flatnonzero(state.kind != BOUNDARY)  # fluid and open-boundary buffers
         owner = self.tree.owner(state.x[cand], state.y[cand])
         leaving = owner != self.rank
         idx, dest = cand[leaving], owner[leaving]

@@ -28,10 +28,14 @@ import numpy as np
 
 from solvers._files import atomic_write, atomic_write_bytes, write_netcdf_atomic
 
+# removed: fluid particles that left the domain box; entered / left: fluid particles created by an
+# inflow / taken by an outflow or an inflow buffer (solvers.sph.open_boundaries), with their masses:
+# fluid_mass = initial + entered_mass - left_mass - removed_mass
 DIAG_COLUMNS = ("time", "step", "dt", "kinetic_energy", "max_speed", "n_fluid", "fluid_mass",
-                "removed", "removed_mass")
+                "removed", "removed_mass", "entered", "entered_mass", "left", "left_mass")
 DIAG_UNITS = {"time": "s", "dt": "s", "kinetic_energy": "J (J/m in 2D)", "max_speed": "m/s",
-              "fluid_mass": "kg (kg/m in 2D)", "removed_mass": "kg"}
+              "fluid_mass": "kg (kg/m in 2D)", "removed_mass": "kg", "entered_mass": "kg",
+              "left_mass": "kg"}
 # units of the VTK arrays (fluid and boundary files), written into each file's field data
 VTK_UNITS = {"velocity": "m s-1", "pressure": "Pa", "density": "kg m-3", "pid": "1"}
 FRAME_FIELDS = {
@@ -243,7 +247,7 @@ class CsvTable:
                 w = csv.writer(f)
                 w.writerow(self.columns)
                 for r in rows:
-                    w.writerow([r[c] for c in self.columns])
+                    w.writerow([r.get(c, "") for c in self.columns])  # older tables: fewer columns
         atomic_write(self.path, write)
         self._f = open(self.path, "a", newline="")
         self._w = csv.writer(self._f)

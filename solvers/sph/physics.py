@@ -24,6 +24,9 @@ from typing import NamedTuple
 from numba import njit
 
 FLUID, BOUNDARY = 0, 1
+# the particles of open boundaries (solvers.sph.open_boundaries): their state is imposed, they have
+# no rates and act on the fluid as boundary neighbours do
+INLET, OUTLET = 2, 3
 # "fastmath where safe": reassociation, contraction, reciprocal and fast functions, but never the
 # no-NaN/no-Inf assumptions, so a NaN produced in a step reaches the checks instead of being
 # optimised away.

@@ -244,14 +244,20 @@ def run(sim, out_dir, opts: RunOptions, probes=None, restart: dict | None = None
                 n_particles = int(sim.domain.allreduce(
                     [np.count_nonzero(sim.state.halo == 0)], "sum")[0])
         else:
-            d = {"fluid_mass": math.nan, "removed": sim.removed, "removed_mass": sim.removed_mass}
+            d = {"fluid_mass": math.nan, "removed": sim.removed, "removed_mass": sim.removed_mass,
+                 "entered_mass": 0.0, "left_mass": 0.0, "entered": 0, "left": 0}
         info.update(status=status, t_end=sim.t, steps=sim.step_count, steps_this_run=steps_here,
                     wall_s=wall, particles=n_particles, frames=frame_index,
                     particle_steps_per_s=(n_particles * steps_here / wall) if wall > 0 else None,
                     fluid_mass_initial=m_initial, fluid_mass=d["fluid_mass"],
                     removed=d["removed"], removed_mass=d["removed_mass"],
-                    mass_balance_rel=((d["fluid_mass"] + d["removed_mass"] - m_initial) / m_initial
+                    entered=d["entered"], entered_mass=d["entered_mass"], left=d["left"],
+                    left_mass=d["left_mass"],
+                    mass_balance_rel=((d["fluid_mass"] + d["removed_mass"] + d["left_mass"]
+                                       - d["entered_mass"] - m_initial) / m_initial
                                       if m_initial else None))
+        if getattr(sim, "open", None) is not None:
+            info["open_boundaries"] = sim.open.summary()
         if status == "completed":
             info["final_checkpoint"] = str(final_ckpt)
         if hasattr(sim.domain, "summary"):

@@ -11,7 +11,8 @@ One step (predictor-corrector, Monaghan 1989/1994, midpoint form, two rate evalu
     domain.exchange_halos(refresh=True)    hook: halo copies refreshed to the predicted state
     rates at t^n + dt/2
     corrector  -> t^n + dt                 v^{n+1} = v^n + dt a^{n+1/2}, x^{n+1} = x^n + dt (v + xsph)^{n+1/2}
-    remove fluid particles outside the domain box (counted), sanity checks
+    open boundaries                        buffers advanced, particles entered / left (counted)
+    remove fluid particles outside the domain box (counted), mass balance, sanity checks
 
 Time-step conditions (Monaghan 1992, Morris et al. 1997): dt <= cfl h / (c_max + v_max),
 dt <= force_coef sqrt(h / a_max), dt <= visc_coef h^2 / nu, with c_max = c0 (rho_max/rho0)^((gamma-1)/2).
@@ -55,7 +56,8 @@ class Simulation:
     """
 
     def __init__(self, state: ParticleState, attrs: dict, params: SPHParams | None = None,
-                 domain=None, source: str = "particles", walls: WallTable | None = None):
+                 domain=None, source: str = "particles", walls: WallTable | None = None,
+                 open_boundaries=None):
         self.state = state
         self.walls = walls
         self.attrs = dict(attrs)
@@ -126,6 +128,16 @@ class Simulation:
         self._cells_valid = False
         self._perm = None  # the last sort's permutation (the MPI halo refresh finds its slots by it)
         self.domain.attach(self)  # the domain takes its share of the (replicated) particles
+        # inflow / outflow buffers (solvers.sph.open_boundaries); a restart restores their lattice
+        # in restore_clock
+        self.open = open_boundaries
+        self.open_totals = {}
+        if self.open is not None:
+            if p.backend != "cpu":
+                raise ValueError(f"{source}: open boundaries run on the cpu backend (their buffers are "
+                                 f"updated on the host every step) -- fix: --backend cpu, or a closed "
+                                 f"domain on --backend {p.backend}")
+            self.open.setup(self, fresh=getattr(self.open, "_restored", None) is None)
         self.backend.from_host(self.state)
 
     def use_threads(self, threads: int | None = None) -> int:
@@ -146,17 +158,17 @@ class Simulation:
     # ------------------------------------------------------------------ construction helpers
     @classmethod
     def from_arrays(cls, arrays: dict, attrs: dict, params: SPHParams | None = None, domain=None,
-                    source: str = "particles") -> "Simulation":
+                    source: str = "particles", open_boundaries=None) -> "Simulation":
         """A simulation of particle arrays as :func:`~solvers.sph.particle_file.read_particle_file`
         returns them (or a case builder of :mod:`solvers.sph.cases`), with their wall geometry when
         they carry it; the arrays are copied."""
         walls = WallTable.from_arrays(arrays, arrays["kind"])
         return cls(ParticleState.from_arrays(arrays), attrs, params, domain=domain, source=source,
-                   walls=walls)
+                   walls=walls, open_boundaries=open_boundaries)
 
     @classmethod
     def from_particle_file(cls, path, params: SPHParams | None = None, domain=None,
-                           c0_auto: bool = False) -> "Simulation":
+                           c0_auto: bool = False, open_boundaries=None) -> "Simulation":
         from .particle_file import read_particle_file
 
         arrays, attrs = read_particle_file(path)
@@ -167,7 +179,8 @@ class Simulation:
         walls = WallTable.from_arrays(arrays, arrays["kind"])
         state = ParticleState.from_arrays(arrays, copy=False)
         del arrays
-        sim = cls(state, attrs, params, domain=domain, source=str(path), walls=walls)
+        sim = cls(state, attrs, params, domain=domain, source=str(path), walls=walls,
+                  open_boundaries=open_boundaries)
         log.info("%s: %d particles (%d fluid), dim=%d, dx=%g m, h=%g m, c0=%g m/s "
                  "(file %g, 10 x estimated max speed %g)", path, state.n,
                  int(np.count_nonzero(state.kind == K.FLUID)), sim.dim, sim.dx, sim.h, sim.c0,
@@ -264,6 +277,8 @@ class Simulation:
         v2, a2, rmax = self.backend.step_limits(self.state)
         v2, a2, rmax = self.domain.allreduce([v2, a2, rmax], "max")
         vmax = math.sqrt(v2)
+        if self.open is not None:  # the buffers move at the prescribed speed
+            vmax = max(vmax, self.open.max_speed)
         amax = math.sqrt(a2)
         cmax = self.c0 * (max(rmax, self.rho0) / self.rho0) ** (0.5 * (p.gamma - 1.0))
         lim = {"cfl": p.cfl * self.h / (cmax + vmax),
@@ -307,10 +322,16 @@ class Simulation:
         self._refresh_halos()
         self._evaluate()
         self.backend.corrector(s, dt)
+        t0 = self.t
         self.t += dt
         self.step_count += 1
         self.dt_last = dt
+        if self.open is not None:
+            self.open.step(self, t0, dt)
+            self._cells_valid = False
         self._remove_outside()
+        if self.open is not None:
+            self.open_totals = self.open.check_mass(self)
         self.check()
         return dt
 
@@ -363,12 +384,17 @@ class Simulation:
     def diagnostics(self) -> dict:
         s = self.state
         ke, v2, m, cnt = self.backend.fluid_sums(s)
-        ke, m, cnt, rem, rem_m = self.domain.allreduce(
-            [ke, m, cnt, self.removed, self.removed_mass], "sum")
+        ob = self.open
+        ent, ent_m, left, left_m = ((ob.entered, ob.entered_mass, ob.left, ob.left_mass)
+                                    if ob is not None else (0, 0.0, 0, 0.0))
+        ke, m, cnt, rem, rem_m, ent, ent_m, left, left_m = self.domain.allreduce(
+            [ke, m, cnt, self.removed, self.removed_mass, ent, ent_m, left, left_m], "sum")
         v2 = float(self.domain.allreduce([v2], "max")[0])
         return {"time": self.t, "step": self.step_count, "dt": self.dt_last,
                 "kinetic_energy": float(ke), "max_speed": math.sqrt(v2), "n_fluid": int(cnt),
-                "fluid_mass": float(m), "removed": int(rem), "removed_mass": float(rem_m)}
+                "fluid_mass": float(m), "removed": int(rem), "removed_mass": float(rem_m),
+                "entered": int(ent), "entered_mass": float(ent_m), "left": int(left),
+                "left_mass": float(left_m)}
 
     def pressure(self) -> np.ndarray:
         return self.backend.pressure(self.state)
@@ -378,6 +404,8 @@ class Simulation:
         d = {f"state_{k}": v for k, v in self.sync_host().arrays().items()}
         if self.walls is not None:
             d.update(self.walls.checkpoint_dict())
+        if self.open is not None:  # collective (the counters' totals)
+            d.update(self.open.checkpoint_dict(self.domain))
         rem, rem_m = self.domain.allreduce([self.removed, self.removed_mass], "sum")  # all ranks
         d.update(t=self.t, step=self.step_count, dt_last=self.dt_last, removed=int(rem),
                  removed_mass=float(rem_m), c0=self.c0)
@@ -391,6 +419,8 @@ class Simulation:
         self.removed_mass = float(d["removed_mass"])
         if self.domain.rank != 0:  # MPI: the stored totals count once, on rank 0
             self.removed, self.removed_mass = 0, 0.0
+        if self.open is not None and getattr(self.open, "_restored", None) is not None:
+            self.open.restore(self)
 
 
 def fmt_pos(s: ParticleState, i: int) -> str:

@@ -47,7 +47,7 @@ from .. import boundaries as B
 from .. import kernels as K
 from .. import physics as P
 from ..params import BOUNDARY_METHODS
-from ..physics import FLUID
+from ..physics import BOUNDARY, FLUID
 from ..state import PRIMARY, unpack_rows
 
 try:
@@ -334,7 +334,7 @@ if cuda is not None:
             xsx[i] = 0.0
             xsy[i] = 0.0
             xsz[i] = 0.0
-            if near_fluid[c] == 0 or C.dbc == 0.0:
+            if near_fluid[c] == 0 or C.dbc == 0.0 or kind[i] != BOUNDARY:
                 drho[i] = 0.0
                 return
         ix = c % ncx
@@ -414,7 +414,7 @@ if cuda is not None:
     def _k_adami(x, y, z, rho, mass, kind, halo, cell_start, fluid_before, near_fluid, ncx, ncy,
                  ncz, ox, oy, oz, inv_cs, reach, C, rho_min, count):
         i = cuda.grid(1)
-        if i >= x.shape[0] or halo[i] != 0 or kind[i] == FLUID:
+        if i >= x.shape[0] or halo[i] != 0 or kind[i] != BOUNDARY:
             return
         rb, e = B.adami_target(i, x, y, z, rho, mass, kind, cell_start, fluid_before, near_fluid,
                                ncx, ncy, ncz, ox, oy, oz, inv_cs, reach, C, rho_min)
@@ -427,7 +427,7 @@ if cuda is not None:
                 near_fluid, ncx, ncy, ncz, ox, oy, oz, inv_cs, reach, C, is2d, extrapolation,
                 rho_min, count):
         i = cuda.grid(1)
-        if i >= x.shape[0] or halo[i] != 0 or kind[i] == FLUID:
+        if i >= x.shape[0] or halo[i] != 0 or kind[i] != BOUNDARY:
             return
         A = cuda.local.array((4, 5), f8)
         changed, rb, fb = B.mdbc_target(

@@ -75,6 +75,8 @@ log = logging.getLogger("build_particles")
 PARTS = ("ground", "wall", "roof", "side_wall")
 GROUND, WALL, ROOF, SIDE = range(4)
 SIDES = ("west", "east", "south", "north")
+# the horizontal unit vector from each side into the domain
+INWARD = {"west": (1.0, 0.0), "east": (-1.0, 0.0), "south": (0.0, 1.0), "north": (0.0, -1.0)}
 
 
 # --------------------------------------------------------------------------------------------------
@@ -97,11 +99,32 @@ class Settings:
     side_walls: tuple = ()
     trim_rule: str = "head"
     head_factor: float = 3.0
+    input_mode: str = "block"
+    inflow: dict = field(default_factory=dict)
 
     @classmethod
     def from_config(cls, cfg: dict, source: str = "config (tsunami section)") -> "Settings":
         water = cfg.get("water", {"height": 12.0})
         trim = cfg.get("trim", {})
+        mode = cfg.get("input", "block")
+        inflow = dict(cfg.get("inflow") or {})
+        if mode == "inflow":
+            # the block becomes the inflow's buffer strip, filled to the forcing's highest level and
+            # moving at its highest speed: that sets the trim level and c0 (the solver replaces the
+            # strip's water by the buffer at t = 0)
+            inflow.setdefault("side", "north")
+            inflow.setdefault("layers", 4)
+            inflow.setdefault("forcing", {"type": "steady", "level": 30.0, "velocity": 5.0})
+            inflow.setdefault("outflow_sides", [])
+            level, speed = inflow_extremes(inflow["forcing"], source)
+            spacing = float(cfg.get("particle_spacing", 1.0))
+            cfg = dict(cfg, input_region={"side": inflow["side"],
+                                          "width": int(inflow["layers"]) * spacing},
+                       initial_velocity=[speed * INWARD[inflow["side"]][0],
+                                         speed * INWARD[inflow["side"]][1], 0.0])
+            water = {"level": level}
+        elif mode != "block":
+            raise CCDError(source, f"tsunami.input={mode!r}", fix="use 'block' or 'inflow'")
         s = cls(spacing=float(cfg.get("particle_spacing", 1.0)),
                 h_factor=float(cfg.get("smoothing_length_factor", 1.3)),
                 rho0=float(cfg.get("rho0", 1000.0)), c0=cfg.get("c0"),
@@ -110,7 +133,8 @@ class Settings:
                 water_height=water.get("height"), water_level=water.get("level"),
                 velocity=tuple(float(v) for v in cfg.get("initial_velocity", (5.0, 0.0, 0.0))),
                 side_walls=tuple(cfg.get("side_walls", ())),
-                trim_rule=trim.get("rule", "head"), head_factor=float(trim.get("head_factor", 3.0)))
+                trim_rule=trim.get("rule", "head"), head_factor=float(trim.get("head_factor", 3.0)),
+                input_mode=mode, inflow=inflow)
         s.check(source)
         return s
 
@@ -504,9 +528,74 @@ def write_counts(path, counts: dict, case: str):
             w.writerow([case, "all", "all", counts[("fluid", "all")] + counts[("boundary", "all")]])
 
 
+def inflow_extremes(forcing: dict, source) -> tuple[float, float]:
+    """(highest level (m), highest speed into the domain (m/s)) of an inflow forcing."""
+    kind = forcing.get("type")
+    if kind == "steady":
+        try:
+            return float(forcing["level"]), max(float(forcing.get("velocity", 0.0)), 0.0)
+        except KeyError:
+            raise CCDError(source, "tsunami.inflow.forcing of type steady needs level",
+                           fix="e.g. forcing: {type: steady, level: 30.0, velocity: 5.0}") from None
+    if kind == "timeseries":
+        if not forcing.get("file"):
+            raise CCDError(source, "tsunami.inflow.forcing of type timeseries needs file",
+                           fix="e.g. forcing: {type: timeseries, file: data/merewether/inflow_north.csv}")
+        from solvers.sph.boundary_series import read
+
+        try:
+            series = read(forcing["file"])
+        except ValueError as exc:
+            raise CCDError(str(forcing["file"]), str(exc)) from None
+        return float(series.eta.max()), max(float(series.u.max()), 0.0)
+    raise CCDError(source, f"tsunami.inflow.forcing type {kind!r}", fix="use timeseries or steady")
+
+
+def open_boundary_spec(st: "Settings", lat, spec_dir) -> dict:
+    """The solver's open-boundary specification (:mod:`solvers.sph.open_boundaries`) of
+    ``tsunami.input: inflow``: the inflow line ``layers`` lattice rows inside ``inflow.side``, the
+    outflow lines as far inside ``inflow.outflow_sides``, over the whole side; the bed is left to the
+    solver (the top of the ground particles under each buffer column). Empty lists for ``block``."""
+    import os
+
+    if st.input_mode != "inflow":
+        return {"inflow": [], "outflow": []}
+    s, n_lay = lat.s, int(st.inflow["layers"])
+    x_w, x_e = lat.x0 - s / 2, lat.x0 + (lat.nx - 0.5) * s
+    y_s, y_n = lat.y0 - s / 2, lat.y0 + (lat.ny - 0.5) * s
+    inset = n_lay * s
+
+    def line(side):
+        if side == "north":
+            return [x_w, y_n - inset], [x_e, y_n - inset]
+        if side == "south":
+            return [x_w, y_s + inset], [x_e, y_s + inset]
+        if side == "west":
+            return [x_w + inset, y_s], [x_w + inset, y_n]
+        return [x_e - inset, y_s], [x_e - inset, y_n]
+
+    forcing = dict(st.inflow["forcing"])
+    if forcing.get("type") == "timeseries":
+        forcing["file"] = os.path.relpath(os.path.abspath(forcing["file"]), os.path.abspath(spec_dir))
+    side = st.inflow["side"]
+    p0, p1 = line(side)
+    spec = {"inflow": [{"name": side, "p0": p0, "p1": p1, "normal": list(INWARD[side]),
+                        "layers": n_lay, "forcing": forcing}], "outflow": []}
+    for o in st.inflow.get("outflow_sides", []):
+        if o == side:
+            raise CCDError("config (tsunami.inflow)", f"side {side} is both the inflow and an outflow",
+                           fix="remove it from outflow_sides")
+        q0, q1 = line(o)
+        spec["outflow"].append({"name": o, "p0": q0, "p1": q1,
+                                "normal": [-INWARD[o][0], -INWARD[o][1]], "layers": n_lay})
+    return spec
+
+
 def build_particles(buildings_grid, elevation_path, particles_path, counts_path, cfg: dict,
-                    case="intact", rule="build_particles", source="config (tsunami section)"):
-    """The rule: read the GRID layers, generate the particles, write the particle file and Table 3.1."""
+                    case="intact", rule="build_particles", source="config (tsunami section)",
+                    open_path=None):
+    """The rule: read the GRID layers, generate the particles, write the particle file and Table 3.1
+    (and, at ``open_path``, the open-boundary specification of ``tsunami.input: inflow``)."""
     st = Settings.from_config(cfg, source)
     ds_e = read_grid(elevation_path, ["elevation"])
     ds_b = read_grid(buildings_grid, ["building_height", "building_id"])
@@ -530,6 +619,18 @@ def build_particles(buildings_grid, elevation_path, particles_path, counts_path,
                   "crs_wkt": ds_e.attrs["crs"].to_wkt()})
     write_particle_file(particles_path, arrays, attrs)
     write_counts(counts_path, counts, case)
+    if open_path is not None:
+        import json
+        from pathlib import Path
+
+        from solvers._files import atomic_write_bytes
+
+        spec = open_boundary_spec(st, info["lattice"], Path(open_path).parent)
+        if spec["inflow"]:
+            log.info("%s: inflow along the %s side (%d layers) driven by %s; outflow: %s", case,
+                     st.inflow["side"], st.inflow["layers"], st.inflow["forcing"],
+                     ", ".join(st.inflow["outflow_sides"]) or "none")
+        atomic_write_bytes(open_path, json.dumps(spec, indent=1).encode())
     return counts, attrs
 
 
@@ -539,4 +640,5 @@ if __name__ == "__main__" and "snakemake" in globals():
     smk = snakemake  # noqa: F821 -- injected by Snakemake
     setup_logging(snakemake_log(smk))
     build_particles(smk.input.buildings, smk.input.elevation, smk.output.particles, smk.output.counts,
-                    dict(smk.params.tsunami), case=smk.wildcards.case, rule=smk.rule)
+                    dict(smk.params.tsunami), case=smk.wildcards.case, rule=smk.rule,
+                    open_path=smk.output.open_boundaries)

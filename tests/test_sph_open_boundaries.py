@@ -288,3 +288,44 @@ def test_open_boundaries_under_mpi_equal_serial(flume_files):
     assert da["entered"][-1] > 0 and da["left"][-1] > 0
     info = json.loads((d / "mpi2" / "run_info.json").read_text())
     assert info["domain"]["ranks"] == 2 and abs(info["mass_balance_rel"]) < 1e-12
+
+
+# ------------------------------------------------------------------------------- the city's inflow
+def test_city_inflow_from_the_particle_builder():
+    """``tsunami.input: inflow`` (scripts/build_particles.py): the block becomes the buffer strip
+    filled to the forcing's level at its speed (trim level and c0), the specification puts the
+    inflow line 4 rows inside the north side and an outflow 4 rows inside the south side; the
+    solver's buffer nodes fall on the lattice columns and rows, water enters over the ground, the
+    balance closes."""
+    from ccd import GridSpec
+    from scripts.build_particles import Settings, generate_particles, open_boundary_spec
+
+    spec_g = GridSpec(0.0, 0.0, 1.0, 16, 24)
+    e = np.full((24, 16), 2.0)
+    e[:, 8:] = 3.2  # a step in the ground along the inflow: the bed follows it per column
+    st = Settings.from_config({
+        "particle_spacing": 1.0, "trim": {"rule": "head"}, "input": "inflow",
+        "inflow": {"side": "north", "forcing": {"type": "steady", "level": 6.0, "velocity": 2.0},
+                   "outflow_sides": ["south"]}})
+    assert st.water_level == 6.0 and st.velocity == (0.0, -2.0, 0.0)
+    assert st.region == {"side": "north", "width": 4.0}
+    arrays, attrs, counts, info = generate_particles(spec_g, e, np.zeros_like(e), st)
+    spec = open_boundary_spec(st, info["lattice"], ".")
+    assert spec["inflow"][0]["p0"] == [-0.5, 19.5] and spec["inflow"][0]["normal"] == [0.0, -1.0]
+    assert spec["outflow"][0]["p0"] == [-0.5, 3.5] and spec["outflow"][0]["normal"] == [0.0, -1.0]
+    sim = Simulation.from_arrays(arrays, attrs, SPHParams(), open_boundaries=OpenBoundaries(spec))
+    s = sim.state
+    buf = s.kind == INLET
+    assert not np.any(s.kind[s.y > 19.5] == 0), "the strip's water gave way to the buffer"
+    np.testing.assert_allclose(np.sort(np.unique(s.y[buf])), [20.0, 21.0, 22.0, 23.0])
+    np.testing.assert_allclose(np.unique(s.x[buf]), np.arange(16.0))
+    # levels bed + (m + 1/2) dx below the level 6 m, the bed the top of the ground particles +
+    # dx/2: west, ground particles up to z = 2 (lattice levels z = k dx), bed 2.5: the lattice's
+    # own fluid levels 3, 4, 5; east (ground 3.2: particles up to z = 3), bed 3.5: levels 4, 5
+    west, east = buf & (s.x < 7.5), buf & (s.x > 7.5)
+    np.testing.assert_allclose(np.unique(s.z[west]), [3.0, 4.0, 5.0])
+    np.testing.assert_allclose(np.unique(s.z[east]), [4.0, 5.0])
+    worst = _run_to(sim, 0.3)
+    assert worst < 1e-12
+    assert sim.open_totals["entered"] > 0
+    assert float(np.min(sim.state.vy[sim.state.kind == INLET])) == pytest.approx(-2.0)

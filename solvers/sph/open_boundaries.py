@@ -31,8 +31,8 @@ the back of the buffer. The water is carried out at the speed it arrives, so the
 holds it back (reflection) nor pulls it (the suction of a bare cut, where the fluid would lose half
 its kernel support).
 
-Mass: ``initial + entered - left - removed = current`` fluid mass is checked every step (relative
-1e-9; sums of equal masses in another order differ by ~1e-15 per particle).
+Mass: ``initial + entered - left - removed = current`` fluid mass is checked every step (to 1e-9 of
+initial + entered; sums of equal masses in another order differ by ~1e-15 per particle).
 
 MPI: every rank converts, moves and removes its own buffer particles; the lattice (phases, wet
 levels) evolves identically on every rank (global dt, deterministic forcing), so every rank knows
@@ -378,12 +378,16 @@ class OpenBoundaries:
         top = np.full(z.ncol, -np.inf)
         np.maximum.at(top, col, s.z[b][under] + 0.5 * z.dx)
         top = sim.domain.allreduce(top, "max")
-        if not np.all(np.isfinite(top)):
-            j = int(np.flatnonzero(~np.isfinite(top))[0])
-            x, y = z.xy(-0.5 * z.depth, z.l_cols[j])
+        missing = ~np.isfinite(top)
+        if missing.all():
+            x, y = z.xy(-0.5 * z.depth, z.l_cols[0])
             raise OpenBoundaryError(f"{z.where}: no boundary particle (ground) under the buffer near "
                                     f"({x:.4g}, {y:.4g}) -- fix: give 'bed' (m), or move the line so "
                                     "that the buffer lies over the ground")
+        if missing.any():  # e.g. ground trimmed above the head level: no water gets there
+            log.warning("%s: %d of %d buffer columns have no ground under them and stay dry",
+                        z.where, int(missing.sum()), z.ncol)
+            top[missing] = np.inf
         return np.asarray(top, np.float64)
 
     # ------------------------------------------------------------------ lattice helpers
@@ -601,7 +605,8 @@ class OpenBoundaries:
         m, ent, ent_m, left, left_m, removed_mass_global = sim.domain.allreduce(
             [m, self.entered, self.entered_mass, self.left, self.left_mass, sim.removed_mass], "sum")
         expect = self.mass_initial + ent_m - left_m - removed_mass_global
-        err = abs(float(m) - expect) / max(self.mass_initial, 1e-300)
+        # relative to all the fluid the run has held (the initial mass may be 0: a dry city)
+        err = abs(float(m) - expect) / max(self.mass_initial + float(ent_m), 1e-300)
         if err > MASS_TOLERANCE:
             from .solver import SPHError  # noqa: PLC0415
 

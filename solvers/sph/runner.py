@@ -254,8 +254,9 @@ def run(sim, out_dir, opts: RunOptions, probes=None, restart: dict | None = None
                     entered=d["entered"], entered_mass=d["entered_mass"], left=d["left"],
                     left_mass=d["left_mass"],
                     mass_balance_rel=((d["fluid_mass"] + d["removed_mass"] + d["left_mass"]
-                                       - d["entered_mass"] - m_initial) / m_initial
-                                      if m_initial else None))
+                                       - d["entered_mass"] - m_initial)
+                                      / (m_initial + d["entered_mass"])
+                                      if m_initial + d["entered_mass"] else None))
         if getattr(sim, "open", None) is not None:
             info["open_boundaries"] = sim.open.summary()
         if status == "completed":

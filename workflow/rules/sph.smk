@@ -5,7 +5,8 @@ rule run_sph:
     """SPH of one case under MPI: `{resources.mpi} -n {resources.tasks} python -m mpi4py -m solvers.sph`;
     an interrupted run resumes from its last checkpoint (sph.partial/) when rerun."""
     input:
-        os.path.join(TSUNAMI, "{case}", "particles.nc"),
+        particles=os.path.join(TSUNAMI, "{case}", "particles.nc"),
+        open_boundaries=os.path.join(TSUNAMI, "{case}", "open_boundaries.json"),
     output:
         frames=directory(os.path.join(TSUNAMI, "{case}", "sph", "frames")),
         diagnostics=os.path.join(TSUNAMI, "{case}", "sph", "diagnostics.csv"),
@@ -20,6 +21,7 @@ rule run_sph:
         os.path.join(BENCH, "run_sph_{case}.tsv")
     params:
         options=sph_options(config["sph"]),
+        open_option=lambda wc, input: f"--open-boundaries {input.open_boundaries}" if INFLOW else "",
         out=lambda wc, output: os.path.dirname(output.diagnostics),
         # the run writes here and moves into sph/ when it reaches its end time: an interrupted job
         # leaves its checkpoints here (Snakemake deletes the declared outputs before a rerun), and
@@ -39,6 +41,6 @@ rule run_sph:
         "echo 'run_sph: {params.ranks} MPI rank(s) x {params.per_rank} thread(s) under {resources.mpi} "
         "({resources.tasks} rank(s) asked for; {threads} core(s) reserved here)' > {log:q}; "
         "NUMBA_NUM_THREADS={params.per_rank} {resources.mpi} -n {params.ranks} "
-        "python -m mpi4py -m solvers.sph run {input:q} --out {params.out:q} --work {params.work:q} "
+        "python -m mpi4py -m solvers.sph run {input.particles:q} {params.open_option} --out {params.out:q} --work {params.work:q} "
         "--resume {params.options} "
         "--threads {params.per_rank} --ranks {params.ranks} --progress-seconds 10 >> {log:q} 2>&1"

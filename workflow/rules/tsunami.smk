@@ -3,6 +3,14 @@
 # and `damaged` (after the seismic stage's arrow iv writes buildings_damaged.shp).
 
 TSUNAMI = os.path.join(RESULTS, "tsunami")
+INFLOW = config["tsunami"]["input"] == "inflow"
+
+
+def inflow_forcing_file(wildcards):
+    """The inflow's time series (tsunami.input: inflow with a timeseries forcing): an input of the
+    particle model, so that a new wave reruns it and what follows."""
+    f = config["tsunami"]["inflow"].get("forcing", {})
+    return [f["file"]] if INFLOW and f.get("type") == "timeseries" and f.get("file") else []
 
 
 rule rasterise_buildings:
@@ -27,12 +35,15 @@ rule rasterise_buildings:
 
 rule build_particles:
     """Arrow (vi): boundary particles (ground, walls, roofs; dynamic boundary, ceil(2h/dx) layers)
-    and the fluid particles of the input tsunami block; Table 3.1 as CSV."""
+    and the fluid particles of the input tsunami block; Table 3.1 as CSV; the open-boundary
+    specification of tsunami.input: inflow (empty zone lists for a block)."""
     input:
         buildings=os.path.join(CCD, "buildings_{case}.nc"),
         elevation=os.path.join(CCD, "elevation.nc"),
+        forcing=inflow_forcing_file,
     output:
         particles=os.path.join(TSUNAMI, "{case}", "particles.nc"),
+        open_boundaries=os.path.join(TSUNAMI, "{case}", "open_boundaries.json"),
         counts=report(os.path.join(TSUNAMI, "{case}", "particle_counts.csv"),
                       caption="../report/particle_counts.rst", category="3.2 Tsunami",
                       subcategory="Table 3.1: settings and particles", labels={"case": "{case}"}),

@@ -112,3 +112,38 @@ properties:
             minimum: 1.0
             default: 3.0
             description: "safety factor on the energy head (1); 3 covers the dam-break front (Ritter: speed 2 sqrt(g D), stagnation head 2 D) plus the initial velocity head with margin"
+      input:
+        enum: [block, inflow]
+        default: block
+        description: "how the tsunami enters: 'block' (the study's: a block of water given by input_region, water and initial_velocity) or 'inflow' (through an inflow zone along tsunami.inflow.side, driven by tsunami.inflow.forcing: solvers/sph/open_boundaries.py); with 'inflow', input_region, water and initial_velocity are derived from the inflow (the buffer strip, the forcing's highest level and speed) and the values given are not used"
+      inflow:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: "the inflow of tsunami.input: inflow (an open boundary of the SPH model, scripts/build_particles.py writes its specification open_boundaries.json)"
+        properties:
+          side:
+            enum: [west, east, south, north]
+            default: north
+            description: "domain side the water enters through (the inflow line lies `layers` particle rows inside it)"
+          layers:
+            type: integer
+            minimum: 3
+            default: 4
+            description: "particle layers of the inflow and outflow buffers (4 > the kernel support 2h = 2.6 dx)"
+          forcing:
+            type: object
+            default: {type: steady, level: 30.0, velocity: 5.0}
+            description: "water level and velocity at the inflow: {type: timeseries, file: PATH} (CF timeSeries .nc or CSV time,x,y,eta,u: level eta in m above the elevation datum, u in m/s into the domain, stations (x, y) in the scenario crs along the side, times in s from the start of the SPH run; solvers/sph/boundary_series.py) or {type: steady, level: M, velocity: M_PER_S}"
+            required: [type]
+            properties:
+              type: {enum: [timeseries, steady]}
+              file: {type: string, description: "the time series (type timeseries)"}
+              level: {type: number, description: "water level (m, type steady)"}
+              velocity: {type: number, description: "velocity into the domain (m/s, type steady)"}
+          outflow_sides:
+            type: array
+            uniqueItems: true
+            items: {enum: [west, east, south, north]}
+            default: []
+            description: "domain sides with an outflow zone (water leaves without reflection; elsewhere an open side removes what leaves the domain box, a side wall reflects)"

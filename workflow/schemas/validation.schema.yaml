@@ -47,6 +47,15 @@ properties:
         description: "2D dam breaks against a wall with measured wall pressures (Lobovsky et al. 2014, Buchner 2002; scripts/validate_dambreak_wall.py)"
         properties:
           resolution: {type: integer, minimum: 10, default: 40, description: "H / dx (40: about 4,600 particles, ~5 min per variant on 1 core)"}
+      solitary:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: "a solitary wave from the inflow boundary along a 2D flume: crest speed vs sqrt(g (d + H)), height after 20 depths (scripts/validate_solitary.py)"
+        properties:
+          depth: {type: number, exclusiveMinimum: 0, default: 0.25, description: "still-water depth d (m)"}
+          height: {type: number, exclusiveMinimum: 0, maximum: 0.6, default: 0.2, description: "wave height H / d"}
+          resolution: {type: integer, minimum: 5, default: 10, description: "d / dx (10: about 3,500 particles, ~2 min per variant on 1 core; 20: about 15,000)"}
       force_convergence:
         type: object
         additionalProperties: false

@@ -160,6 +160,7 @@ class Frame:
     dx: float
     h: float
     rho0: float
+    mass: np.ndarray | None = None  # frames of this version carry it (inflow particles need it)
 
 
 def read_frame(path) -> Frame:
@@ -183,6 +184,8 @@ def read_frame(path) -> Frame:
             if k not in attrs:
                 raise CCDError(path, f"global attribute {k!r} is missing", fix="rerun the SPH solver")
         arr = {v: np.asarray(ds.variables[v][:], dtype=np.float64) for v in FRAME_VARIABLES}
+        mass = (np.asarray(ds.variables["mass"][:], dtype=np.float64) if "mass" in ds.variables
+                else None)
         pid = np.asarray(ds.variables["particle"][:], dtype=np.int64)
         time = float(np.asarray(ds.variables["time"][:]).reshape(-1)[0])
     finally:
@@ -198,7 +201,8 @@ def read_frame(path) -> Frame:
         raise CCDError(path, f"attribute dim={dim} must be 2 or 3")
     return Frame(path, time, pid, arr["x"], arr["y"], arr["z"], arr["vx"], arr["vy"], arr["vz"],
                  arr["rho"],
-                 dim, float(attrs["dx"]), float(attrs["h"]), float(attrs.get("rho0", 1000.0)))
+                 dim, float(attrs["dx"]), float(attrs["h"]), float(attrs.get("rho0", 1000.0)),
+                 mass=mass)
 
 
 def frame_time(path) -> float:
@@ -262,7 +266,14 @@ def read_masses(particles_path) -> np.ndarray:
 
 
 def frame_masses(frame: Frame, masses: np.ndarray | None) -> np.ndarray:
-    """Mass of each particle of ``frame``; without a particle file, ``rho0 dx^dim`` (the lattice mass)."""
+    """Mass of each particle of ``frame``: the frame's own (frames carry it; an inflow creates
+    particles the particle file does not have), else the particle file's by id, else ``rho0 dx^dim``
+    (the lattice mass)."""
+    if frame.mass is not None:
+        if frame.mass.shape != frame.pid.shape or not np.all(np.isfinite(frame.mass)):
+            raise CCDError(frame.path, "variable 'mass' is not one finite value per particle",
+                           fix="rerun the SPH solver")
+        return frame.mass
     if masses is None:
         return np.full(frame.pid.size, frame.rho0 * frame.dx ** frame.dim)
     if frame.pid.size and (frame.pid.min() < 0 or frame.pid.max() >= masses.size):

@@ -11,7 +11,7 @@ the wave; from them:
   c = sqrt(g (d + H)) (Boussinesq; Synolakis 1987 eq. 1); target within 2 %;
 * the crest height at every gauge over H; target within 5 % of H after 20 depths of travel.
 
-Each variant (``default``: the solver's defaults; ``study``: the study's scheme) runs the solver's
+Each variant (``default``: the solver's defaults; ``study-dbc``: the study's method) runs the solver's
 command line with ``--open-boundaries``. Writes ``metrics.json`` and ``solitary.png``.
 
     python -m scripts.validate_solitary --out results/validation/solitary --resolution 10
@@ -161,7 +161,7 @@ def main(argv=None) -> int:
     end = th["t_peak"] + (TRAVEL + 4) * d / th["c"]
     runs, metrics = {}, {"resolution": a.resolution, "depth": d, "height": H,
                          "targets": {"speed_rel_err": 0.02, "height_rel_err_at_travel": 0.05}}
-    for v in a.variant or ["default", "study"]:
+    for v in a.variant or ["default", "study-dbc"]:
         rd = out / v
         run_cli(part, rd, end, ["--open-boundaries", str(spec), "--probes", str(probes),
                                 "--probe-interval", str(0.02 * d / th["c"] * 5), "--no-vtk",

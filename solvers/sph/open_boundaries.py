@@ -514,9 +514,9 @@ class OpenBoundaries:
             self.entered += int(ent.size)
             self.entered_mass += float(s.mass[ent].sum())
             remove[idx[gone | dry]] = True
-            # fluid that has flowed back into the buffer leaves the model there
+            # fluid that has flowed back into the buffer leaves the model there (this step's entered
+            # particles are at s >= 0)
             fl = np.flatnonzero((s.kind == FLUID) & (s.halo == 0))
-            fl = fl[~np.isin(fl, ent)] if ent.size else fl
             fsp, flp = z.coords(s.x[fl], s.y[fl])
             back = fl[(fsp < 0) & (fsp > -z.depth - z.dx) & z.lateral_inside(flp)]
             self._leave(s, back, remove)

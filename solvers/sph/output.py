@@ -42,6 +42,8 @@ FRAME_FIELDS = {
     "x": ("m", "x position"), "y": ("m", "y position"), "z": ("m", "z position (up)"),
     "vx": ("m s-1", "x velocity"), "vy": ("m s-1", "y velocity"), "vz": ("m s-1", "z velocity"),
     "rho": ("kg m-3", "density"), "p": ("Pa", "pressure (Tait equation of state)"),
+    # a particle an inflow created is not in the particle file: its mass rides in the frames
+    "mass": ("kg", "particle mass (kg per m of width in 2D)"),
 }
 
 
@@ -170,7 +172,7 @@ class FrameWriter:
 
         s = sim.state
         f = (s.kind == 0) & (s.halo == 0)
-        data = {k: getattr(s, k)[f] for k in ("x", "y", "z", "vx", "vy", "vz", "rho")}
+        data = {k: getattr(s, k)[f] for k in ("x", "y", "z", "vx", "vy", "vz", "rho", "mass")}
         data["p"] = sim.pressure()[f]
         data["pid"] = s.pid[f]
         data = _gather(sim, data)  # MPI: the root writes the whole frame (see mpi_domain)

@@ -4,13 +4,54 @@
 
 TSUNAMI = os.path.join(RESULTS, "tsunami")
 INFLOW = config["tsunami"]["input"] == "inflow"
+FAR_FIELD_SERIES = os.path.join(TSUNAMI, "far_field", "edge_series.nc")
+_FORCING = config["tsunami"]["inflow"].get("forcing", {}) if INFLOW else {}
+FAR_FIELD = _FORCING.get("type") == "far_field"
 
 
 def inflow_forcing_file(wildcards):
-    """The inflow's time series (tsunami.input: inflow with a timeseries forcing): an input of the
-    particle model, so that a new wave reruns it and what follows."""
-    f = config["tsunami"]["inflow"].get("forcing", {})
-    return [f["file"]] if INFLOW and f.get("type") == "timeseries" and f.get("file") else []
+    """The inflow's time series (tsunami.input: inflow with a timeseries or far_field forcing): an
+    input of the particle model, so that a new wave reruns it and what follows."""
+    if FAR_FIELD:
+        return [FAR_FIELD_SERIES]
+    f = _FORCING
+    return [f["file"]] if f.get("type") == "timeseries" and f.get("file") else []
+
+
+def particle_settings():
+    """The tsunami section for build_particles (every key but small_footprints, which reaches the
+    particles through the raster); a far-field forcing becomes the time series its rule writes."""
+    t = {k: v for k, v in config["tsunami"].items() if k != "small_footprints"}
+    if FAR_FIELD:
+        t["inflow"] = dict(t["inflow"], forcing={"type": "timeseries", "file": FAR_FIELD_SERIES})
+    return t
+
+
+rule far_field:
+    """The far field (tsunami.inflow.forcing {type: far_field}): ANUGA over the CCD elevation
+    extended beyond the inflow side, driven by an offshore wave; the level and velocity along the
+    side as a CF timeSeries for the SPH inflow (arrow CCD GRID -> far field -> boundary series)."""
+    input:
+        elevation=os.path.join(CCD, "elevation.nc"),
+    output:
+        series=FAR_FIELD_SERIES,
+        figure=report(os.path.join(FIGURES, "far_field_series.png"), caption="../report/far_field.rst",
+                      category="3.2 Tsunami", subcategory="Far field"),
+        sww=os.path.join(TSUNAMI, "far_field", "far_field.sww"),
+    log:
+        os.path.join(LOGS, "far_field.log"),
+    benchmark:
+        os.path.join(BENCH, "far_field.tsv")
+    params:
+        cfg=config["tsunami"]["far_field"],
+        side=config["tsunami"]["inflow"]["side"],
+        crs=config["crs"],
+        time_origin=config["products"]["time_origin"],
+        sph_end_time=config["sph"]["end_time"],
+    conda:
+        CONDA_ENV
+    script:
+        "../../scripts/far_field.py"
 
 
 rule rasterise_buildings:
@@ -52,8 +93,7 @@ rule build_particles:
     benchmark:
         os.path.join(BENCH, "build_particles_{case}.tsv")
     params:
-        # every key but small_footprints (that one reaches the particles through the raster)
-        tsunami={k: v for k, v in config["tsunami"].items() if k != "small_footprints"},
+        tsunami=particle_settings(),
     conda:
         CONDA_ENV
     script:

@@ -134,10 +134,10 @@ properties:
           forcing:
             type: object
             default: {type: steady, level: 30.0, velocity: 5.0}
-            description: "water level and velocity at the inflow: {type: timeseries, file: PATH} (CF timeSeries .nc or CSV time,x,y,eta,u: level eta in m above the elevation datum, u in m/s into the domain, stations (x, y) in the scenario crs along the side, times in s from the start of the SPH run; solvers/sph/boundary_series.py) or {type: steady, level: M, velocity: M_PER_S}"
+            description: "water level and velocity at the inflow: {type: timeseries, file: PATH} (CF timeSeries .nc or CSV time,x,y,eta,u: level eta in m above the elevation datum, u in m/s into the domain, stations (x, y) in the scenario crs along the side, times in s from the start of the SPH run; solvers/sph/boundary_series.py), {type: steady, level: M, velocity: M_PER_S}, or {type: far_field}: the series written by rule far_field (a 2D shallow-water run of the approach, tsunami.far_field)"
             required: [type]
             properties:
-              type: {enum: [timeseries, steady]}
+              type: {enum: [timeseries, steady, far_field]}
               file: {type: string, description: "the time series (type timeseries)"}
               level: {type: number, description: "water level (m, type steady)"}
               velocity: {type: number, description: "velocity into the domain (m/s, type steady)"}
@@ -147,3 +147,26 @@ properties:
             items: {enum: [west, east, south, north]}
             default: []
             description: "domain sides with an outflow zone (water leaves without reflection; elsewhere an open side removes what leaves the domain box, a side wall reflects)"
+      far_field:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: "the 2D far-field run of tsunami.inflow.forcing {type: far_field} (rule far_field, scripts/far_field.py: ANUGA over the CCD elevation extended beyond the inflow side, driven by an offshore solitary wave)"
+        properties:
+          cell_size: {type: number, exclusiveMinimum: 0, default: 10.0, description: "mesh spacing of ANUGA's rectangular cross grid (m)"}
+          extension: {type: number, exclusiveMinimum: 0, default: 400.0, description: "length of the synthetic approach beyond the inflow side (m), where the bed falls linearly from the side's elevation to offshore_depth below sea_level"}
+          sea_level: {type: number, default: 15.0, description: "still-water level (m above the DEM's datum)"}
+          offshore_depth: {type: number, exclusiveMinimum: 0, default: 20.0, description: "depth below sea_level at the far end of the approach (m)"}
+          wave:
+            type: object
+            additionalProperties: false
+            default: {amplitude: 6.0}
+            description: "the offshore wave at the far end: a solitary wave of this amplitude"
+            properties:
+              amplitude: {type: number, exclusiveMinimum: 0, default: 6.0, description: "A (m) above sea_level"}
+              t_peak: {type: [number, "null"], default: null, description: "time of the crest at the far end (s; null: when the wave there is 1 % of A at t = 0)"}
+          duration: {type: number, exclusiveMinimum: 0, default: 120.0, description: "far-field simulated time (s); must cover the wave's travel plus the SPH end time"}
+          output_interval: {type: number, exclusiveMinimum: 0, default: 0.5, description: "interval of the written series (s)"}
+          lead: {type: number, minimum: 0, default: 1.0, description: "the SPH run starts this long before the wave first wets the side (s)"}
+          friction: {type: number, minimum: 0, default: 0.025, description: "Manning's n (s m^-1/3)"}
+          station_spacing: {type: number, exclusiveMinimum: 0, default: 10.0, description: "spacing of the stations along the side (m)"}

@@ -131,6 +131,24 @@ rule validate_solitary:
         "--resolution {params.cfg[resolution]} --threads {threads} > {log:q} 2>&1"
 
 
+rule validate_seaside_far_field:
+    """The far field (ANUGA, as rule far_field runs it) over the Seaside OSU basin (Park et al. 2013,
+    NTHMP currents benchmark 4) against the basin gauges WG3/WG4 and the town gauges B1-B9."""
+    output:
+        metrics=os.path.join(VALIDATION, "seaside_far_field", "metrics.json"),
+        figure=os.path.join(VALIDATION, "seaside_far_field", "seaside_far_field.png"),
+    log:
+        os.path.join("logs", "validation", "validate_seaside_far_field.log"),
+    benchmark:
+        os.path.join("benchmarks", "out", "validation", "validate_seaside_far_field.tsv")
+    params:
+        out=lambda wc, output: os.path.dirname(output.metrics),
+    conda:
+        CONDA_ENV
+    shell:
+        "nice -n 10 python -m scripts.validate_seaside_far_field --out {params.out:q} > {log:q} 2>&1"
+
+
 rule validate_force_convergence:
     """The force on the SPHERIC box at the spacings of validation.force_convergence.dx: the change
     between successive resolutions must shrink."""
@@ -162,3 +180,4 @@ rule validation:
                wallcase=("lobovsky", "buchner")),
         rules.validate_force_convergence.output,
         rules.validate_solitary.output,
+        rules.validate_seaside_far_field.output,

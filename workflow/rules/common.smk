@@ -84,3 +84,28 @@ def sra_options(gm, solver):
     if not solver["p_delta"]:
         opts.append("--no-p-delta")
     return " ".join(opts)
+
+
+# tsunami.input: inflow (solvers/sph/open_boundaries.py) and its far field (rule far_field)
+INFLOW = config["tsunami"]["input"] == "inflow"
+FAR_FIELD_SERIES = os.path.join(RESULTS, "tsunami", "far_field", "edge_series.nc")
+_FORCING = config["tsunami"]["inflow"].get("forcing", {}) if INFLOW else {}
+FAR_FIELD = _FORCING.get("type") == "far_field"
+
+
+def inflow_forcing_file(wildcards):
+    """The inflow's time series (tsunami.input: inflow with a timeseries or far_field forcing): an
+    input of the particle model, so that a new wave reruns it and what follows."""
+    if FAR_FIELD:
+        return [FAR_FIELD_SERIES]
+    f = _FORCING
+    return [f["file"]] if f.get("type") == "timeseries" and f.get("file") else []
+
+
+def particle_settings():
+    """The tsunami section for build_particles (every key but small_footprints, which reaches the
+    particles through the raster); a far-field forcing becomes the time series its rule writes."""
+    t = {k: v for k, v in config["tsunami"].items() if k != "small_footprints"}
+    if FAR_FIELD:
+        t["inflow"] = dict(t["inflow"], forcing={"type": "timeseries", "file": FAR_FIELD_SERIES})
+    return t

@@ -28,7 +28,6 @@ wherever its bed lies. A figure shows the series at the first,
 middle and last station.
 """
 
-from __future__ import annotations
 
 import logging
 import math
@@ -156,7 +155,12 @@ def run_far_field(elevation_path, out_path, figure_path, cfg: dict, side: str, c
                          for t in ("left", "right", "top", "bottom")})
     sx, sy = ap.stations(float(cfg["station_spacing"]))
     pts = np.column_stack([sx - bx0, sy - by0])
-    ground = ap.bed(sx, sy)
+    # each station reads the triangle holding it: its centroid values are the scheme's conserved
+    # ones (vertex values are reconstructions: on steep dry ground their stage and bed disagree by
+    # centimetres, which would make dry hills look wet)
+    tri = np.array([domain.get_triangle_containing_point(list(p)) for p in pts], np.int64)
+    q = domain.quantities
+    ground = np.asarray(q["elevation"].centroid_values[tri], np.float64)
     dry_level = float(ground.min()) - 1.0
     duration = float(cfg["duration"])
     step = float(cfg["output_interval"])
@@ -170,9 +174,9 @@ def run_far_field(elevation_path, out_path, figure_path, cfg: dict, side: str, c
              float(cfg["wave"]["amplitude"]), ap.depth, wave["c"], wave["t_peak"], duration)
     last_log = t0
     for t in domain.evolve(yieldstep=step, finaltime=duration):
-        st = domain.get_quantity("stage").get_values(interpolation_points=pts)
-        xm = domain.get_quantity("xmomentum").get_values(interpolation_points=pts)
-        ym = domain.get_quantity("ymomentum").get_values(interpolation_points=pts)
+        st = q["stage"].centroid_values[tri]
+        xm = q["xmomentum"].centroid_values[tri]
+        ym = q["ymomentum"].centroid_values[tri]
         h = np.maximum(st - ground, 0.0)
         # desingularised velocity (Kurganov & Petrova 2007): momentum h / (h^2 + h0^2)
         u = (xm * nx_ + ym * ny_) * h / (h * h + H0 * H0)

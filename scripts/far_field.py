@@ -56,6 +56,24 @@ def bilinear(spec, z, x, y):
             + (1 - tx) * ty * z[j + 1, i] + tx * ty * z[j + 1, i + 1])
 
 
+class Stations:
+    """Points read from the ANUGA triangle holding each: its centroid values are the scheme's
+    conserved ones (vertex values are reconstructions: on steep dry ground their stage and bed
+    disagree by centimetres, which would make dry hills look wet). ``ground``: the model's bed there
+    (m); :meth:`read` gives (stage (m), x momentum, y momentum (m^2/s))."""
+
+    def __init__(self, domain, pts):
+        self.tri = np.array([domain.get_triangle_containing_point(list(p)) for p in pts], np.int64)
+        self.q = domain.quantities
+        self.ground = np.asarray(self.q["elevation"].centroid_values[self.tri], np.float64)
+
+    def read(self):
+        q, t = self.q, self.tri
+        return (np.asarray(q["stage"].centroid_values[t], np.float64),
+                np.asarray(q["xmomentum"].centroid_values[t], np.float64),
+                np.asarray(q["ymomentum"].centroid_values[t], np.float64))
+
+
 class Approach:
     """Geometry of the far-field domain: the CCD domain ``spec`` extended beyond ``side``."""
 
@@ -155,12 +173,8 @@ def run_far_field(elevation_path, out_path, figure_path, cfg: dict, side: str, c
                          for t in ("left", "right", "top", "bottom")})
     sx, sy = ap.stations(float(cfg["station_spacing"]))
     pts = np.column_stack([sx - bx0, sy - by0])
-    # each station reads the triangle holding it: its centroid values are the scheme's conserved
-    # ones (vertex values are reconstructions: on steep dry ground their stage and bed disagree by
-    # centimetres, which would make dry hills look wet)
-    tri = np.array([domain.get_triangle_containing_point(list(p)) for p in pts], np.int64)
-    q = domain.quantities
-    ground = np.asarray(q["elevation"].centroid_values[tri], np.float64)
+    stations = Stations(domain, pts)
+    ground = stations.ground
     dry_level = float(ground.min()) - 1.0
     duration = float(cfg["duration"])
     step = float(cfg["output_interval"])
@@ -174,9 +188,7 @@ def run_far_field(elevation_path, out_path, figure_path, cfg: dict, side: str, c
              float(cfg["wave"]["amplitude"]), ap.depth, wave["c"], wave["t_peak"], duration)
     last_log = t0
     for t in domain.evolve(yieldstep=step, finaltime=duration):
-        st = q["stage"].centroid_values[tri]
-        xm = q["xmomentum"].centroid_values[tri]
-        ym = q["ymomentum"].centroid_values[tri]
+        st, xm, ym = stations.read()
         h = np.maximum(st - ground, 0.0)
         # desingularised velocity (Kurganov & Petrova 2007): momentum h / (h^2 + h0^2)
         u = (xm * nx_ + ym * ny_) * h / (h * h + H0 * H0)

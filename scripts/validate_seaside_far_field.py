@@ -98,7 +98,7 @@ def bathymetry(cell: float):
 def run(a) -> dict:
     import anuga
 
-    from scripts.far_field import bilinear
+    from scripts.far_field import Stations, bilinear
     from ccd import GridSpec
 
     x, y, z = bathymetry(a.cell)
@@ -124,20 +124,21 @@ def run(a) -> dict:
     dom.set_boundary({"left": bin_, "right": br, "top": br, "bottom": br})
     pos = gauge_positions()
     pts = np.array([[pos[g][0] - x0, pos[g][1] - y0] for g in GAUGES])
-    ground = bilinear(spec, z, pts[:, 0] + x0, pts[:, 1] + y0)
+    town = Stations(dom, pts)
+    ground = town.ground
     wpts = np.array([[wx - x0, wy - y0] for wx, wy in WAVE_GAUGES.values()])
+    basin = Stations(dom, wpts)
     wrows = []
     rows = []
     t0 = time.monotonic()
     log.info("ANUGA %s: %d triangles of %.3g m, %.0f s of basin time", anuga.__version__,
              dom.number_of_elements, a.cell, a.end_time)
     for t in dom.evolve(yieldstep=a.output_interval, finaltime=a.end_time):
-        st = dom.get_quantity("stage").get_values(interpolation_points=pts)
-        xm = dom.get_quantity("xmomentum").get_values(interpolation_points=pts)
+        st, xm, _ = town.read()
         h = np.maximum(st - ground, 0.0)
         u = xm * h / (h * h + 1e-4 ** 2)
         rows.append([float(t), *h, *u])
-        wrows.append(dom.get_quantity("stage").get_values(interpolation_points=wpts) - STILL)
+        wrows.append(basin.read()[0] - STILL)
     wall = time.monotonic() - t0
     r = np.array(rows)
     model = {g: {"t": r[:, 0], "h": r[:, 1 + k], "u": r[:, 1 + len(GAUGES) + k]}

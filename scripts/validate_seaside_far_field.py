@@ -11,7 +11,7 @@ Manning n = ``--friction`` (0.01, smooth concrete); at x = 5 m the given inciden
 (``ts_5m.txt``, delayed by ``--time-shift`` s, default 0: modellers report a shift of about 0.7 s
 to match the offshore gauges; here the arrivals come out 0.6-1.2 s late with +0.7 s), the other
 sides reflect. Metrics: at the basin gauges WG3 and WG4 (x = 18.6 m, before the town: what the far
-field hands to the SPH model) the peak elevation, its time and the RMS over 20-35 s; at the town
+field hands to the SPH model) the peak elevation, its time and the RMS over 10-30 s; at the town
 gauges the peak depth, speed and momentum flux h u^2 against the measured peaks (relative error)
 and the arrival time (depth first above 5 mm). The town's streets (0.2-0.3 m wide) need cells of
 0.05 m or less in 2D; the far field is not meant to resolve them (the SPH model covers the town).
@@ -152,7 +152,7 @@ def run(a) -> dict:
     for k, name in enumerate(WAVE_GAUGES):
         col = 3 + int(name[-1]) - 1 + 0  # Time, Wmdisp, Wmwg, wg1.. wg4
         t_obs, e_obs = wg[:, 0], wg[:, col]
-        win = (r[:, 0] >= 20.0) & (r[:, 0] <= 35.0)
+        win = (r[:, 0] >= 10.0) & (r[:, 0] <= 30.0)
         e_obs_i = np.interp(r[win, 0], t_obs, e_obs)
         peak_o, peak_m = float(e_obs_i.max()), float(wr[win, k].max())
         t_o = float(r[win, 0][np.argmax(e_obs_i)])
@@ -161,7 +161,7 @@ def run(a) -> dict:
         metrics["wave_gauges"][name] = {"peak_measured": peak_o, "peak_model": peak_m,
                                         "peak_rel_err": peak_m / peak_o - 1.0,
                                         "peak_time_measured_s": t_o, "peak_time_model_s": t_m,
-                                        "rms_over_peak_20_35s": rms / peak_o}
+                                        "rms_over_peak_10_30s": rms / peak_o}
         log.info("%s: peak %.4f m (measured %.4f, %+.1f %%) at %.2f s (%.2f), RMS %.1f %% of the peak",
                  name, peak_m, peak_o, 100 * (peak_m / peak_o - 1), t_m, t_o, 100 * rms / peak_o)
     for g in GAUGES:

@@ -122,7 +122,8 @@ def plot(out: Path, runs: dict, d: float, H: float, metrics: dict) -> None:
                     lw=1, ls=("-", "--", ":")[(2, 10, TRAVEL).index(k)],
                     label=f"{v}, {k} d" if n == 0 or k == TRAVEL else None)
         m = metrics[v]
-        a2.plot(m["gauge_depths"], m["height_over_H"], "o-", ms=3, color=f"C{n}",
+        # from 1 d: the gauge on the line itself sees the buffer, which is not fluid, in half its support
+        a2.plot(m["gauge_depths"][1:], m["height_over_H"][1:], "o-", ms=3, color=f"C{n}",
                 label=f"{v}: speed {100 * m['speed_rel_err']:+.1f} %, height at {TRAVEL} d "
                       f"{100 * m['height_rel_err_at_travel']:+.1f} %")
     for k in (2, 10, TRAVEL):

@@ -31,7 +31,9 @@ middle and last station.
 
 import logging
 import math
+import os
 import time
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -54,6 +56,24 @@ def bilinear(spec, z, x, y):
     tx, ty = fx - i, fy - j
     return ((1 - tx) * (1 - ty) * z[j, i] + tx * (1 - ty) * z[j, i + 1]
             + (1 - tx) * ty * z[j + 1, i] + tx * ty * z[j + 1, i + 1])
+
+
+@contextmanager
+def anuga_threads(threads: int):
+    """ANUGA's OpenMP kernels on ``threads`` threads for the block; the process's
+    ``OMP_NUM_THREADS`` restored after it (ANUGA writes it, and every child process started later,
+    ``nproc`` and the solvers' OpenMP libraries included, would inherit it)."""
+    import anuga
+
+    saved = os.environ.get("OMP_NUM_THREADS")
+    try:
+        anuga.set_omp_num_threads(max(int(threads), 1), verbose=False)
+        yield
+    finally:
+        if saved is None:
+            os.environ.pop("OMP_NUM_THREADS", None)
+        else:
+            os.environ["OMP_NUM_THREADS"] = saved
 
 
 class Stations:
@@ -143,8 +163,16 @@ def offshore_stage(cfg: dict):
 
 
 def run_far_field(elevation_path, out_path, figure_path, cfg: dict, side: str, crs, time_origin: str,
-                  sph_end_time: float, history: str = "", work_dir=None) -> dict:
-    """Run the approach and write the edge series (module docstring); returns a summary."""
+                  sph_end_time: float, history: str = "", work_dir=None, threads: int = 1) -> dict:
+    """Run the approach on ``threads`` OpenMP threads and write the edge series (module
+    docstring); returns a summary."""
+    with anuga_threads(threads):
+        return _run_far_field(elevation_path, out_path, figure_path, cfg, side, crs, time_origin,
+                              sph_end_time, history, work_dir)
+
+
+def _run_far_field(elevation_path, out_path, figure_path, cfg, side, crs, time_origin,
+                   sph_end_time, history, work_dir) -> dict:
     import anuga
 
     from ccd.grid import read_grid
@@ -269,4 +297,5 @@ if __name__ == "__main__" and "snakemake" in globals():
     p = smk.params
     run_far_field(smk.input.elevation, smk.output.series, smk.output.figure, dict(p.cfg), p.side,
                   p.crs, p.time_origin, float(p.sph_end_time),
-                  history=history_line(smk.rule, [str(smk.input.elevation)], dict(p.cfg)))
+                  history=history_line(smk.rule, [str(smk.input.elevation)], dict(p.cfg)),
+                  threads=smk.threads)

@@ -96,6 +96,13 @@ def bathymetry(cell: float):
 
 
 def run(a) -> dict:
+    from scripts.far_field import anuga_threads
+
+    with anuga_threads(a.threads):
+        return _run(a)
+
+
+def _run(a) -> dict:
     import anuga
 
     from scripts.far_field import Stations, bilinear
@@ -223,6 +230,7 @@ def main(argv=None) -> int:
     ap.add_argument("--time-shift", type=float, default=0.0, help="delay of the forcing (s)")
     ap.add_argument("--end-time", type=float, default=40.0)
     ap.add_argument("--output-interval", type=float, default=0.05)
+    ap.add_argument("--threads", type=int, default=1, help="ANUGA's OpenMP threads")
     a = ap.parse_args(argv)
     Path(a.out).mkdir(parents=True, exist_ok=True)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s",

@@ -33,8 +33,17 @@ def test_far_field_carries_a_solitary_wave_to_the_side(tmp_path):
     elev = write_grid(tmp_path / "elevation.nc", spec, {"elevation": np.full((21, 21), -10.0)},
                       "EPSG:32756", "test")
     out = tmp_path / "ff" / "edge_series.nc"
+    import os
+    import subprocess
+
+    omp = os.environ.get("OMP_NUM_THREADS")
     s = run_far_field(elev, out, tmp_path / "ff.png", CFG, "north", "EPSG:32756",
-                      "2000-01-01T00:00:00Z", sph_end_time=40.0)
+                      "2000-01-01T00:00:00Z", sph_end_time=40.0, threads=2)
+    # ANUGA sets OMP_NUM_THREADS for its kernels; the process's value comes back after the run
+    # (later child processes inherit it: `nproc` of the SLURM test cluster read 1 CPU)
+    assert os.environ.get("OMP_NUM_THREADS") == omp
+    assert int(subprocess.run(["nproc"], capture_output=True, text=True).stdout) == len(
+        os.sched_getaffinity(0)) or omp is not None
     series = read(out)
     assert series.x.size == s["stations"] == 6
     np.testing.assert_allclose(series.y, 5100.0)       # the northern side of the CCD grid

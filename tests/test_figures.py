@@ -50,7 +50,8 @@ def write_frames(out, times, front0, speed, vy=-3.0):
         n = x.size
         vyv = np.full(n, vy) * (1 + 0.3 * (z / zs.max()))
         st = SimpleNamespace(kind=np.zeros(n, np.int8), halo=np.zeros(n, np.int8), pid=np.arange(n),
-                             x=x, y=y, z=z, vx=np.zeros(n), vy=vyv, vz=np.zeros(n), rho=np.full(n, 1000.0))
+                             x=x, y=y, z=z, vx=np.zeros(n), vy=vyv, vz=np.zeros(n), rho=np.full(n, 1000.0),
+                             mass=np.full(n, 1000.0 * S ** 3))
         sim = SimpleNamespace(state=st, t=float(t), step_count=k, dim=3, dx=S, h=1.3 * S, rho0=1000.0,
                               c0=40.0, pressure=lambda st=st: np.zeros(st.x.size))
         fw.write(sim, k)

@@ -42,7 +42,8 @@ def write_frames(out, frames, dim=3, dx=S, h=H_SMOOTH):
                              pid=np.asarray(a.get("pid", np.arange(n)), np.int64),
                              **{f: np.asarray(a.get(f, np.zeros(n)), float)
                                 for f in ("x", "y", "z", "vx", "vy", "vz")},
-                             rho=np.asarray(a.get("rho", np.full(n, RHO0)), float))
+                             rho=np.asarray(a.get("rho", np.full(n, RHO0)), float),
+                             mass=np.asarray(a.get("mass", np.full(n, RHO0 * dx ** dim)), float))
         sim = SimpleNamespace(state=st, t=float(t), step_count=k, dim=dim, dx=dx, h=h, rho0=RHO0,
                               c0=50.0, pressure=lambda st=st: np.zeros(st.x.size))
         fw.write(sim, k)
@@ -379,8 +380,18 @@ def test_bad_frames_and_settings_are_named(tmp_path):
         run_map(tmp_path, sph, None, base, Settings(bin_size=1.0))
     with pytest.raises(CCDError, match="wet_threshold"):
         Settings.from_params({"wet_threshold": 0.0})
-    # a particle file of another run (too few particles) is named with the frame
+    # frames carry their particles' masses (an inflow creates particles the particle file lacks):
+    # a particle file of another run then does not matter ...
     small = write_particles(tmp_path / "small.nc", 3, RHO0 * S ** 3)
+    (tmp_path / "with_mass").mkdir()
+    run_map(tmp_path / "with_mass", sph, small, base)
+    # ... but frames of an older version take the masses from the particle file, and one of
+    # another run (too few particles) is named with the frame
+    import xarray as xr
+    for f in sorted((sph / "frames").glob("frame_*.nc")):
+        with xr.open_dataset(f) as ds:
+            old = ds.load().drop_vars("mass")
+        old.to_netcdf(f)
     with pytest.raises(CCDError, match=r"frame_00000\d.nc: particle ids up to \d+ but the particle file has 4"):
         run_map(tmp_path, sph, small, base)
     # times out of order (a stale frame left from another run)

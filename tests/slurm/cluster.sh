@@ -68,7 +68,9 @@ fi
 
 stop  # a cluster left over from an earlier run in the same folder
 host=$(hostname -s)
-cpus=$(nproc)
+# the machine's CPUs available to us (GNU nproc also obeys OMP_NUM_THREADS, which a library of the
+# calling process may have set)
+cpus=$(env -u OMP_NUM_THREADS -u OMP_THREAD_LIMIT nproc)
 mem_mb=$(awk '/MemTotal/ {print int($2 / 1024 * 0.9)}' /proc/meminfo)
 user=$(id -un)
 mkdir -p "$dir/state" "$dir/spool" "$dir/munge"

@@ -26,6 +26,7 @@ rule far_field:
         crs=config["crs"],
         time_origin=config["products"]["time_origin"],
         sph_end_time=config["sph"]["end_time"],
+    threads: 2
     conda:
         CONDA_ENV
     script:

@@ -143,10 +143,12 @@ rule validate_seaside_far_field:
         os.path.join("benchmarks", "out", "validation", "validate_seaside_far_field.tsv")
     params:
         out=lambda wc, output: os.path.dirname(output.metrics),
+    threads: VAL["threads"]
     conda:
         CONDA_ENV
     shell:
-        "nice -n 10 python -m scripts.validate_seaside_far_field --out {params.out:q} > {log:q} 2>&1"
+        "nice -n 10 python -m scripts.validate_seaside_far_field --out {params.out:q} "
+        "--threads {threads} > {log:q} 2>&1"
 
 
 rule validate_force_convergence:

@@ -37,7 +37,8 @@ initial + entered; sums of equal masses in another order differ by ~1e-15 per pa
 MPI: every rank converts, moves and removes its own buffer particles; the lattice (phases, wet
 levels) evolves identically on every rank (global dt, deterministic forcing), so every rank knows
 the particles to create and their ids, and rank 0 creates them; the next step's migration sends
-them to their owners. The outflow's column averages are global (one allreduce per step).
+them to their owners. The outflow's column averages are global (two allreduces per outflow zone
+and step: the sums and the water level).
 Checkpoints carry the lattice, the counters and the specification.
 """
 

@@ -561,9 +561,16 @@ def band_matvec(K, x, y):
 @njit(cache=True)
 def _frame_step(e0, e1, kind, dofs, geom, springs, st, tt, y, yt, u, v, a, un, vn, an, ut, F,
                 Kb, K0, mass_d, rr, vt, cv, dt, ag, a0, a1, n, stride, s0, pd, mscale, fscale,
-                hscale, tol, max_iter, ktn, ktf, hfac):
+                hscale, tol, max_iter, ktn, ktf, hfac, have_f):
     """One Newmark (average acceleration) step of one frame, full Newton; commits on success
     (True).
+
+    ``have_f[0]`` True says that ``F`` and ``ktn`` already hold the internal forces and element
+    tangents at the committed ``u`` and spring states: the converged evaluation of the last step,
+    whose every member's local iteration converged. The first evaluation is then skipped, because
+    it would repeat that one bit for bit (its spring walks start at their committed deformations
+    and stop there: the same forces, the same tangents), which halves the evaluations of a step
+    that converges in one Newton iteration. Set on return: True after a clean commit, else False.
 
     The effective stiffness K_T + (4/dt^2 + 2 a0/dt) M + (2 a1/dt) K_0 is factored in ``Kb`` only
     when it changed: ``ktf`` (ne, 3) holds the element tangents it was built from and ``hfac[0]``
@@ -582,9 +589,11 @@ def _frame_step(e0, e1, kind, dofs, geom, springs, st, tt, y, yt, u, v, a, un, v
         for k in range(3):
             yt[e, k] = y[e, k]
     ok = False
+    clean = True
     for it in range(max_iter + 1):
-        frame_forces(e0, e1, kind, dofs, geom, springs, st, tt, yt, ut, F, Kb, False, mscale, n,
-                     stride, s0, pd, ktn)
+        if it > 0 or not have_f[0]:
+            clean = frame_forces(e0, e1, kind, dofs, geom, springs, st, tt, yt, ut, F, Kb, False,
+                                 mscale, n, stride, s0, pd, ktn) == 0
         for i in range(nd):
             vt[i] = c2 * (ut[i] - un[i]) - vn[i]
         band_matvec(K0, vt, cv)
@@ -625,6 +634,7 @@ def _frame_step(e0, e1, kind, dofs, geom, springs, st, tt, y, yt, u, v, a, un, v
         band_ldl_back(Kb, rr)
         for i in range(nd):
             ut[i] += rr[i]
+    have_f[0] = ok and clean
     if not ok:
         return False
     for e in range(e0, e1):
@@ -704,7 +714,8 @@ def run_members(k0, k1, ag_e, ag_n, dt_rec, nsub, max_level, tol, max_iter, dec,
         wmax = 4 * max(n_lines[2 * b], n_lines[2 * b + 1]) + 3
         Kfull = np.empty((2, ndm, wmax))  # per direction: the cached factor (_frame_step)
         hfac = np.zeros(2)
-        F = np.empty(ndm)
+        F = np.empty((2, ndm))  # per direction: the internal forces at u (_frame_step's have_f)
+        have_f = np.zeros(2, np.bool_)
         un = np.empty(ndm)
         vn = np.empty(ndm)
         an = np.empty(ndm)
@@ -762,11 +773,11 @@ def run_members(k0, k1, ag_e, ag_n, dt_rec, nsub, max_level, tol, max_iter, dec,
                     for js in range(msteps):
                         fr = (js + 1.0) / msteps
                         if not _frame_step(e0, e1, kind, dofs, geom, springs, st, tt, y, yt, u, v,
-                                           a, un[:nd], vn[:nd], an[:nd], ut[:nd], F[:nd], Kb, K0f,
+                                           a, un[:nd], vn[:nd], an[:nd], ut[:nd], F[d, :nd], Kb, K0f,
                                            md, rr[:nd], vt[:nd], cv[:nd], h, g0 + fr * (g1 - g0),
                                            a0[f], a1[f], n, stride, so, pd, fscale[b] * htot,
                                            fscale[b], fscale[b] * htot, tol, max_iter,
-                                           ktn, ktf, hfac[d:d + 1]):
+                                           ktn, ktf, hfac[d:d + 1], have_f[d:d + 1]):
                             ok = False
                             break
                         for i in range(n):
@@ -789,6 +800,7 @@ def run_members(k0, k1, ag_e, ag_n, dt_rec, nsub, max_level, tol, max_iter, dec,
                     u[:] = bu[0, :nd]
                     v[:] = bu[1, :nd]
                     a[:] = bu[2, :nd]
+                    have_f[d] = False  # F was at the failed trial, not at the restored u
                     for e in range(e0, e1):
                         st[e] = bs[e]
                         y[e] = by[e]

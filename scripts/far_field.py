@@ -166,9 +166,16 @@ def run_far_field(elevation_path, out_path, figure_path, cfg: dict, side: str, c
                   sph_end_time: float, history: str = "", work_dir=None, threads: int = 1) -> dict:
     """Run the approach on ``threads`` OpenMP threads and write the edge series (module
     docstring); returns a summary."""
-    with anuga_threads(threads):
-        return _run_far_field(elevation_path, out_path, figure_path, cfg, side, crs, time_origin,
-                              sph_end_time, history, work_dir)
+    sww = Path(work_dir or Path(out_path).parent) / "far_field.sww"
+    try:
+        with anuga_threads(threads):
+            return _run_far_field(elevation_path, out_path, figure_path, cfg, side, crs,
+                                  time_origin, sph_end_time, history, work_dir)
+    except BaseException:
+        # ANUGA's own output of a run that did not finish (or whose wave never arrived) is
+        # not a product: leave nothing half-written beside the series
+        sww.unlink(missing_ok=True)
+        raise
 
 
 def _run_far_field(elevation_path, out_path, figure_path, cfg, side, crs, time_origin,

@@ -65,7 +65,8 @@ def test_far_field_carries_a_solitary_wave_to_the_side(tmp_path):
 
 
 def test_dry_side_and_a_wave_that_never_arrives(tmp_path):
-    """The city 30 m above a sea at 0: the wave stops on the approach; a clear error says so."""
+    """The city 30 m above a sea at 0: the wave stops on the approach; a clear error says so
+    and the failed run leaves no files."""
     from ccd import CCDError
 
     spec = GridSpec(0.0, 0.0, 5.0, 11, 11)
@@ -75,3 +76,6 @@ def test_dry_side_and_a_wave_that_never_arrives(tmp_path):
     with pytest.raises(CCDError, match="never reaches the north side"):
         run_far_field(elev, tmp_path / "e.nc", None, cfg, "north", "EPSG:32756",
                       "2000-01-01T00:00:00Z", sph_end_time=5.0)
+    # nothing half-written is left: neither the series nor ANUGA's own output of the failed run
+    assert not (tmp_path / "e.nc").exists()
+    assert not (tmp_path / "far_field.sww").exists()

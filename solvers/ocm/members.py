@@ -56,7 +56,10 @@ import numpy as np
 from numba import njit, prange
 
 from solvers.ocm.kernel import measures_over_substeps
-from solvers.ocm.takeda import KT, NPARAM, NSTATE, init_state, takeda_params, walk
+from solvers.ocm.takeda import D as S_D, F as S_F, KT, NPARAM, NSTATE, init_state, takeda_params, walk
+
+# the same function compiled into the member loop (numba inlines it at the call)
+walk_inline = njit(cache=True, inline="always")(walk.py_func)
 
 G = 9.80665
 COLUMN, BEAM = 0, 1
@@ -297,7 +300,21 @@ def _solve3(J00, J01, J02, J11, J12, J22, r0, r1, r2, a0, a1, a2):
     return x0, x1, x2
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
+def _spring_trial(p, s, t, c, d, fresh):
+    """Force, tangent and ``fresh`` of spring ``c`` at deformation ``d`` from its committed state
+    ``s[c]``; the trial state goes to ``t[c]``. At the committed deformation itself, while no
+    trial has been walked (``fresh`` False), the walk would stop at once with the committed force
+    and tangent: then nothing is walked or copied (the caller copies the committed state to
+    ``t[c]`` if the iteration ends there). Otherwise ``t[c]`` is walked from ``s[c]``: ``fresh``."""
+    if not fresh and d == s[c, S_D]:
+        return s[c, S_F], s[c, KT], False
+    t[c, :] = s[c, :]
+    f = walk_inline(p[c], t[c], d)
+    return f, t[c, KT], True
+
+
+@njit(cache=True, inline="always")
 def element_basic(Lf, EI, M0a, M0b, p, s, t, y, phia, phib, mscale):
     """End moments and 2x2 basic tangent of one member for chord rotations ``phia, phib``.
 
@@ -316,6 +333,7 @@ def element_basic(Lf, EI, M0a, M0b, p, s, t, y, phia, phib, mscale):
     Ma = 0.0
     Mb = 0.0
     ks_ = k11 + k12
+    fr0 = fr1 = fr2 = False  # t[c] holds a walked trial state
     for it in range(60):
         ea = phia - y[0] - y[2] / Lf
         eb = phib - y[1] - y[2] / Lf
@@ -323,17 +341,11 @@ def element_basic(Lf, EI, M0a, M0b, p, s, t, y, phia, phib, mscale):
         Mb = k12 * ea + k11 * eb + M0b
         V = (Ma + Mb) / Lf
         if act0:
-            t[0, :] = s[0, :]
-            f0 = walk(p[0], t[0], y[0])
-            kt0 = t[0, KT]
+            f0, kt0, fr0 = _spring_trial(p, s, t, 0, y[0], fr0)
         if act1:
-            t[1, :] = s[1, :]
-            f1 = walk(p[1], t[1], y[1])
-            kt1 = t[1, KT]
+            f1, kt1, fr1 = _spring_trial(p, s, t, 1, y[1], fr1)
         if act2:
-            t[2, :] = s[2, :]
-            f2 = walk(p[2], t[2], y[2])
-            kt2 = t[2, KT]
+            f2, kt2, fr2 = _spring_trial(p, s, t, 2, y[2], fr2)
         r0 = (Ma - f0) if act0 else 0.0
         r1 = (Mb - f1) if act1 else 0.0
         r2 = (V - f2) * Lf if act2 else 0.0
@@ -348,6 +360,13 @@ def element_basic(Lf, EI, M0a, M0b, p, s, t, y, phia, phib, mscale):
         y[0] += d0
         y[1] += d1
         y[2] += d2
+    # springs that ended where they were committed: their trial state is the committed one
+    if act0 and not fr0:
+        t[0, :] = s[0, :]
+    if act1 and not fr1:
+        t[1, :] = s[1, :]
+    if act2 and not fr2:
+        t[2, :] = s[2, :]
     # tangent: inverse of the series flexibility
     c = Lf / (6.0 * EI)
     f11 = 2.0 * c
@@ -598,13 +617,17 @@ def _frame_step(e0, e1, kind, dofs, geom, springs, st, tt, y, yt, u, v, a, un, v
             vt[i] = c2 * (ut[i] - un[i]) - vn[i]
         band_matvec(K0, vt, cv)
         rmax = 0.0
+        j = 0  # i % stride: 0 the floor's sway, odd a joint's vertical, even > 0 its rotation
         for i in range(nd):
             at = c1 * (ut[i] - un[i]) - 2.0 * c2 * vn[i] - an[i]
             r = -mass_d[i] * (ag + at) - a0 * mass_d[i] * vt[i] - a1 * cv[i] - F[i]
             rr[i] = r
-            lim = tol * (hscale if (i % stride) % 2 == 0 and i % stride > 0 else fscale)
+            lim = tol * (hscale if j % 2 == 0 and j > 0 else fscale)
             if abs(r) / lim > rmax:
                 rmax = abs(r) / lim
+            j += 1
+            if j == stride:
+                j = 0
         if rmax <= 1.0:
             ok = True
             break

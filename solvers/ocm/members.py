@@ -70,6 +70,32 @@ RIGID_FACTOR = 100.0  # flexural spring stiffness before cracking / (6 EI / L_f)
 EI_COMP = RIGID_FACTOR / (RIGID_FACTOR - 1.0)
 
 
+# DOF numbering of a frame of m column lines: floor by floor (``stride = 1 + 2 m`` DOFs each), in a
+# floor the vertical and rotation of lines 0 .. m//2 - 1, the floor's sway, then those of lines
+# m//2 .. m - 1. The sway couples to every line of the floors below and above; in the middle of
+# its floor it spans stride + max(p, 2 m - p) rows instead of 2 stride - 1 at the floor's start,
+# which makes the band ~3 m wide instead of ~4 m (the factorisation's cost goes with its square).
+@njit(cache=True, inline="always")
+def sway_pos(m):
+    """Position of the floor's sway DOF within its block of ``1 + 2 m``."""
+    return 2 * (m // 2)
+
+
+@njit(cache=True, inline="always")
+def band_cols(m):
+    """Columns of the lower band storage of a frame of ``m`` lines (largest offset + 1)."""
+    ps = 2 * (m // 2)
+    return 2 * m + 2 + max(ps, 2 * m - ps)
+
+
+def line_dof(lev, j, m):
+    """Frame-local DOF of the vertical displacement of line ``j`` at floor ``lev`` (its rotation
+    is the next one); -1 at the ground."""
+    if lev <= 0:
+        return -1
+    return (lev - 1) * (1 + 2 * m) + 2 * j + (1 if j >= m // 2 else 0)
+
+
 # ------------------------------------------------------------------------------ model assembly
 @dataclass
 class MemberModel:
@@ -176,13 +202,13 @@ def build_member_model(skeletons, cfg) -> MemberModel:
             q_line = 0.5 * rho * cfg.floor_weight * trib.sum()
 
             def u(lev):
-                return (lev - 1) * stride if lev > 0 else -1
+                return (lev - 1) * stride + sway_pos(m) if lev > 0 else -1
 
             def v(lev, j):
-                return (lev - 1) * stride + 1 + 2 * j if lev > 0 else -1
+                return line_dof(lev, j, m)
 
             def r(lev, j):
-                return (lev - 1) * stride + 2 + 2 * j if lev > 0 else -1
+                return line_dof(lev, j, m) + 1 if lev > 0 else -1
 
             c = lm["col"]
             for i in range(n):
@@ -452,11 +478,12 @@ def frame_forces(e0, e1, kind, dofs, geom, springs, st, tt, yt, u, Fint, Kb, wan
             if g >= 0:
                 Fint[g] += sg * fl[i]
     # P-Delta on the floor displacements
+    ps = sway_pos((stride - 1) // 2)
     for i in range(n):
         g = pd[s0 + i]
         if g == 0.0:
             continue
-        ui = i * stride
+        ui = i * stride + ps
         d = u[ui] - (u[ui - stride] if i > 0 else 0.0)
         Fint[ui] -= g * d
         if i > 0:
@@ -501,11 +528,12 @@ def assemble_tangent(e0, e1, kind, dofs, geom, ktan, Kb, n, stride, s0, pd):
                 if cj < 0 or cj > ri:
                     continue
                 Kb[ri, ri - cj] += si * sj * Kl[i, j]
+    ps = sway_pos((stride - 1) // 2)
     for i in range(n):
         g = pd[s0 + i]
         if g == 0.0:
             continue
-        ui = i * stride
+        ui = i * stride + ps
         Kb[ui, 0] -= g
         if i > 0:
             Kb[ui - stride, 0] -= g
@@ -515,19 +543,24 @@ def assemble_tangent(e0, e1, kind, dofs, geom, ktan, Kb, n, stride, s0, pd):
 @njit(cache=True)
 def band_ldl_factor(K):
     """Factor the symmetric K in lower band storage (``K[i, k] = A[i, i - k]``) in place as
-    L D L^T without pivoting. Returns False on a zero pivot."""
-    n, w = K.shape
-    bw = w - 1
+    L D L^T without pivoting. Returns False on a zero pivot.
+
+    Row by row; ``w[j]`` holds ``L[i, j] D[j]`` of the row being factored, so each inner term
+    is one product (Golub & Van Loan, Matrix Computations, 4th ed., Alg. 4.1.2 in band form)."""
+    n, wd = K.shape
+    bw = wd - 1
+    w = np.empty(wd)
     for i in range(n):
         j0 = max(0, i - bw)
         for j in range(j0, i):
             t = K[i, i - j]
             for kk in range(max(j0, j - bw), j):
-                t -= K[i, i - kk] * K[j, j - kk] * K[kk, 0]
+                t -= w[kk - j0] * K[j, j - kk]
+            w[j - j0] = t
             K[i, i - j] = t / K[j, 0]
         d = K[i, 0]
         for kk in range(j0, i):
-            d -= K[i, i - kk] * K[i, i - kk] * K[kk, 0]
+            d -= w[kk - j0] * K[i, i - kk]
         if d == 0.0 or not np.isfinite(d):
             return False
         K[i, 0] = d
@@ -597,6 +630,7 @@ def _frame_step(e0, e1, kind, dofs, geom, springs, st, tt, y, yt, u, v, a, un, v
     factor. The matrix would be the same bit for bit, so this is full Newton exactly (the same
     iterates), without its assembly and factorisation while no spring changes branch."""
     nd = u.size
+    ps = sway_pos((stride - 1) // 2)
     c1 = 4.0 / (dt * dt)
     c2 = 2.0 / dt
     for i in range(nd):
@@ -617,12 +651,13 @@ def _frame_step(e0, e1, kind, dofs, geom, springs, st, tt, y, yt, u, v, a, un, v
             vt[i] = c2 * (ut[i] - un[i]) - vn[i]
         band_matvec(K0, vt, cv)
         rmax = 0.0
-        j = 0  # i % stride: 0 the floor's sway, odd a joint's vertical, even > 0 its rotation
+        j = 0  # i % stride: the sway at ps, verticals and rotations alternating around it
         for i in range(nd):
             at = c1 * (ut[i] - un[i]) - 2.0 * c2 * vn[i] - an[i]
             r = -mass_d[i] * (ag + at) - a0 * mass_d[i] * vt[i] - a1 * cv[i] - F[i]
             rr[i] = r
-            lim = tol * (hscale if j % 2 == 0 and j > 0 else fscale)
+            rot = (j % 2 == 1) if j < ps else (j > ps and j % 2 == 0)
+            lim = tol * (hscale if rot else fscale)
             if abs(r) / lim > rmax:
                 rmax = abs(r) / lim
             j += 1
@@ -734,7 +769,7 @@ def run_members(k0, k1, ag_e, ag_n, dt_rec, nsub, max_level, tol, max_iter, dec,
         for i in range(n):
             htot += height[so + i]
         ndm = max(dof_off[2 * b + 1] - dof_off[2 * b], dof_off[2 * b + 2] - dof_off[2 * b + 1])
-        wmax = 4 * max(n_lines[2 * b], n_lines[2 * b + 1]) + 3
+        wmax = max(band_cols(n_lines[2 * b]), band_cols(n_lines[2 * b + 1]))
         Kfull = np.empty((2, ndm, wmax))  # per direction: the cached factor (_frame_step)
         hfac = np.zeros(2)
         F = np.empty((2, ndm))  # per direction: the internal forces at u (_frame_step's have_f)
@@ -767,7 +802,8 @@ def run_members(k0, k1, ag_e, ag_n, dt_rec, nsub, max_level, tol, max_iter, dec,
                 stride = 1 + 2 * m
                 e0 = el_off[f]
                 e1 = el_off[f + 1]
-                w = 4 * m + 3
+                w = band_cols(m)
+                ps = sway_pos(m)
                 Kb = Kfull[d, :nd, :w]
                 K0f = K0[band_off[f]:band_off[f] + nd, :w]
                 u = U[d0:d0 + nd]
@@ -775,7 +811,7 @@ def run_members(k0, k1, ag_e, ag_n, dt_rec, nsub, max_level, tol, max_iter, dec,
                 a = Acc[d0:d0 + nd]
                 md = mass_d[d0:d0 + nd]
                 for i in range(n):
-                    ustart[d, i] = u[i * stride]
+                    ustart[d, i] = u[i * stride + ps]
                 g0 = gx0 if d == 0 else gy0
                 g1 = gx1 if d == 0 else gy1
                 # backup for retries
@@ -804,7 +840,7 @@ def run_members(k0, k1, ag_e, ag_n, dt_rec, nsub, max_level, tol, max_iter, dec,
                             ok = False
                             break
                         for i in range(n):
-                            traj[d, i, js] = u[i * stride]
+                            traj[d, i, js] = u[i * stride + ps]
                         # hinge sequence: spring deformations at every solver step
                         tnow = (k + fr) * dt_rec
                         for e in range(e0, e1):
@@ -832,7 +868,7 @@ def run_members(k0, k1, ag_e, ag_n, dt_rec, nsub, max_level, tol, max_iter, dec,
                 m_used[d] = msteps
                 for jr in range(done, msteps):
                     for i in range(n):
-                        traj[d, i, jr] = u[i * stride]
+                        traj[d, i, jr] = u[i * stride + ps]
                 if msteps > mmax:
                     mmax = msteps
                 if level > lmax:
@@ -913,7 +949,7 @@ def frame_initial_state(model: MemberModel, p_delta=True):
         H = float(model.height[so:so + n].sum())
         u = U[d0:d1]
         F = np.zeros(d1 - d0)
-        Kb = np.zeros((d1 - d0, 4 * m + 3))
+        Kb = np.zeros((d1 - d0, band_cols(m)))
         res[f] = static_gravity(e0, e1, model.el_kind, model.el_dofs, model.el_geom,
                                 model.springs, st, tt, y, yt, u, F, Kb, n, stride, so,
                                 np.zeros_like(pd), W * H, W)
@@ -924,7 +960,7 @@ def frame_initial_state(model: MemberModel, p_delta=True):
         K0s.append(Kb.copy())
         # lateral stiffness: static condensation of the massless joint DOFs
         K = _dense(Kb)
-        li = np.arange(n) * stride
+        li = np.arange(n) * stride + sway_pos(m)
         oi = np.setdiff1d(np.arange(d1 - d0), li)
         Kl = K[np.ix_(li, li)] - K[np.ix_(li, oi)] @ np.linalg.solve(K[np.ix_(oi, oi)],
                                                                      K[np.ix_(oi, li)])
@@ -960,8 +996,9 @@ def simulate_members(model: MemberModel, ag_east, ag_north, dt, opt=None,
     for f in range(nf):
         b, d = divmod(f, 2)
         so, n = int(model.s_off[b]), int(model.s_off[b + 1] - model.s_off[b])
-        stride = 1 + 2 * int(model.n_lines[f])
-        li = int(model.dof_off[f]) + np.arange(n) * stride
+        m = int(model.n_lines[f])
+        stride = 1 + 2 * m
+        li = int(model.dof_off[f]) + np.arange(n) * stride + sway_pos(m)
         ms = model.mass[so:so + n]
         mass_d[li] = ms
         A = lat_k[f] / np.sqrt(np.outer(ms, ms))
@@ -1015,8 +1052,8 @@ def simulate_members(model: MemberModel, ag_east, ag_north, dt, opt=None,
     for f in range(nf):
         b, d = divmod(f, 2)
         so, n = int(model.s_off[b]), int(model.s_off[b + 1] - model.s_off[b])
-        stride = 1 + 2 * int(model.n_lines[f])
-        residual[so:so + n, d] = U[int(model.dof_off[f]) + np.arange(n) * stride]
+        m = int(model.n_lines[f])
+        residual[so:so + n, d] = U[int(model.dof_off[f]) + np.arange(n) * (1 + 2 * m) + sway_pos(m)]
     return MemberResponse(np.arange(nout) * dec * dt, hist, drift_max, drift_dir, roof_max,
                           roof_dir, t_peak, u_peak, residual, counts, periods, spring_max,
                           first_yield, gres, _time.perf_counter() - t0)

@@ -814,19 +814,23 @@ def run_members(k0, k1, ag_e, ag_n, dt_rec, nsub, max_level, tol, max_iter, dec,
                     ustart[d, i] = u[i * stride + ps]
                 g0 = gx0 if d == 0 else gy0
                 g1 = gx1 if d == 0 else gy1
-                # backup for retries
-                bu[0, :nd] = u
-                bu[1, :nd] = v
-                bu[2, :nd] = a
-                for e in range(e0, e1):
-                    bs[e] = st[e]
-                    by[e] = y[e]
                 level = 0
                 done = 0
                 msteps = nsub
+                backed = False
                 while True:
                     msteps = nsub * (1 << level)
                     h = dt_rec / msteps
+                    if msteps > 1 and not backed:
+                        # backup for retries, of the record step's start: taken only where a
+                        # retry could need it (a failed single step commits nothing)
+                        bu[0, :nd] = u
+                        bu[1, :nd] = v
+                        bu[2, :nd] = a
+                        for e in range(e0, e1):
+                            bs[e] = st[e]
+                            by[e] = y[e]
+                        backed = True
                     ok = True
                     done = 0
                     for js in range(msteps):
@@ -845,24 +849,24 @@ def run_members(k0, k1, ag_e, ag_n, dt_rec, nsub, max_level, tol, max_iter, dec,
                         tnow = (k + fr) * dt_rec
                         for e in range(e0, e1):
                             for c in range(3):
-                                p = springs[e, c]
-                                if p[0] <= 0.0:
+                                if springs[e, c, 0] <= 0.0:
                                     continue
                                 ay = abs(y[e, c])
                                 if ay > spring_max[e, c]:
                                     spring_max[e, c] = ay
-                                if first_yield[e, c] < 0.0 and ay >= p[2]:
+                                if first_yield[e, c] < 0.0 and ay >= springs[e, c, 2]:
                                     first_yield[e, c] = tnow
                         done += 1
                     if ok or level >= max_level:
                         break
-                    u[:] = bu[0, :nd]
-                    v[:] = bu[1, :nd]
-                    a[:] = bu[2, :nd]
+                    if msteps > 1:  # sub-steps before the failed one were committed
+                        u[:] = bu[0, :nd]
+                        v[:] = bu[1, :nd]
+                        a[:] = bu[2, :nd]
+                        for e in range(e0, e1):
+                            st[e] = bs[e]
+                            y[e] = by[e]
                     have_f[d] = False  # F was at the failed trial, not at the restored u
-                    for e in range(e0, e1):
-                        st[e] = bs[e]
-                        y[e] = by[e]
                     level += 1
                 ok_all = ok_all and ok
                 m_used[d] = msteps

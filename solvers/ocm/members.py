@@ -68,6 +68,9 @@ RIGID_FACTOR = 100.0  # flexural spring stiffness before cracking / (6 EI / L_f)
 # member's elastic stiffness in antisymmetric bending exactly; a stiffer spring (1e4) makes the
 # Newton iterations at cracking fail often (the stiffness drops 1e4-fold at one point).
 EI_COMP = RIGID_FACTOR / (RIGID_FACTOR - 1.0)
+# full Newton steps of a member's local iteration before they are halved (element_basic); a
+# converging local iteration needs 2-5
+FULL_LOCAL_STEPS = 20
 
 
 # DOF numbering of a frame of m column lines: floor by floor (``stride = 1 + 2 m`` DOFs each), in a
@@ -383,9 +386,17 @@ def element_basic(Lf, EI, M0a, M0b, p, s, t, y, phia, phib, mscale):
         # the Newton step solves J dy = R (shear row in force units)
         d0, d1, d2 = _solve3(k11 + kt0, k12, ks_ / Lf, k11 + kt1, ks_ / Lf,
                              2.0 * ks_ / (Lf * Lf) + kt2, r0, r1, r2 / Lf, act0, act1, act2)
-        y[0] += d0
-        y[1] += d1
-        y[2] += d2
+        if it < FULL_LOCAL_STEPS:
+            y[0] += d0
+            y[1] += d1
+            y[2] += d2
+        else:
+            # Takeda springs are piecewise linear: where the solution sits next to a kink (a
+            # cracking or zero-force point) full Newton steps can jump between the two branches
+            # for ever (a period-2 cycle); halved steps leave the cycle and converge
+            y[0] += 0.5 * d0
+            y[1] += 0.5 * d1
+            y[2] += 0.5 * d2
     # springs that ended where they were committed: their trial state is the committed one
     if act0 and not fr0:
         t[0, :] = s[0, :]

@@ -104,9 +104,10 @@ def line_dof(lev, j, m):
 class MemberModel:
     """All planar frames of many buildings, packed (frame ``f = 2 b + d``: building b, axis d).
 
-    Per frame: ``n`` floors, ``m`` column lines, DOFs ``dof_off[f]:dof_off[f+1]`` (level-major,
-    as :mod:`solvers.ocm.frame`), elements ``el_off[f]:el_off[f+1]`` (columns of every storey,
-    then beams of every floor), floors ``s_off[b]:s_off[b+1]`` (shared by both frames).
+    Per frame: ``n`` floors, ``m`` column lines, DOFs ``dof_off[f]:dof_off[f+1]`` (level-major;
+    within a floor the sway in the middle: :func:`sway_pos`, :func:`line_dof`), elements
+    ``el_off[f]:el_off[f+1]`` (columns of every storey, then beams of every floor), floors
+    ``s_off[b]:s_off[b+1]`` (shared by both frames).
     """
 
     bid: np.ndarray          # (nb,)
@@ -847,8 +848,8 @@ def run_members(k0, k1, ag_e, ag_n, dt_rec, nsub, max_level, tol, max_iter, dec,
                     for js in range(msteps):
                         fr = (js + 1.0) / msteps
                         if not _frame_step(e0, e1, kind, dofs, geom, springs, st, tt, y, yt, u, v,
-                                           a, un[:nd], vn[:nd], an[:nd], ut[:nd], F[d, :nd], Kb, K0f,
-                                           md, rr[:nd], vt[:nd], cv[:nd], h, g0 + fr * (g1 - g0),
+                                           a, un[:nd], vn[:nd], an[:nd], ut[:nd], F[d, :nd], Kb,
+                                           K0f, md, rr[:nd], vt[:nd], cv[:nd], h, g0 + fr * (g1 - g0),
                                            a0[f], a1[f], n, stride, so, pd, fscale[b] * htot,
                                            fscale[b], fscale[b] * htot, tol, max_iter,
                                            ktn, ktf, hfac[d:d + 1], have_f[d:d + 1]):

@@ -87,7 +87,7 @@ def sway_pos(m):
 @njit(cache=True, inline="always")
 def band_cols(m):
     """Columns of the lower band storage of a frame of ``m`` lines (largest offset + 1)."""
-    ps = 2 * (m // 2)
+    ps = sway_pos(m)
     return 2 * m + 2 + max(ps, 2 * m - ps)
 
 

@@ -437,6 +437,13 @@ def _perm(kind, i):
     return i, 1.0
 
 
+@njit(cache=True, inline="always")
+def _add_at(x, g, val):
+    """x[g] += val unless g < 0 (a fixed DOF)."""
+    if g >= 0:
+        x[g] += val
+
+
 @njit(cache=True)
 def frame_forces(e0, e1, kind, dofs, geom, springs, st, tt, yt, u, Fint, Kb, want_k, mscale,
                  n, stride, s0, pd, ktan):
@@ -449,23 +456,38 @@ def frame_forces(e0, e1, kind, dofs, geom, springs, st, tt, yt, u, Fint, Kb, wan
     of elements whose local iteration did not converge.
     """
     Fint[:] = 0.0
-    ug = np.zeros(6)
-    ul = np.zeros(6)
-    fl = np.zeros(6)
-    A = np.zeros((2, 4))
-    vidx = np.array([1, 2, 4, 5])
     bad = 0
+    # scalars, no arrays: this runs for every member in every iteration (an array allocated per
+    # call cost ~10 % of the evaluation); the arithmetic is that of _local_from_global,
+    # _chord_map and _perm term by term
     for e in range(e0, e1):
         k = kind[e]
-        for i in range(6):
-            g = dofs[e, i]
-            ug[i] = u[g] if g >= 0 else 0.0
-        _local_from_global(k, ug, ul)
+        ga = dofs[e, 0]
+        Xa = u[ga] if ga >= 0 else 0.0
+        ga = dofs[e, 1]
+        Za = u[ga] if ga >= 0 else 0.0
+        ga = dofs[e, 2]
+        Ta = u[ga] if ga >= 0 else 0.0
+        ga = dofs[e, 3]
+        Xb = u[ga] if ga >= 0 else 0.0
+        ga = dofs[e, 4]
+        Zb = u[ga] if ga >= 0 else 0.0
+        ga = dofs[e, 5]
+        Tb = u[ga] if ga >= 0 else 0.0
+        if k == COLUMN:  # local x = Z, local y = -X
+            xa, ya, xb, yb = Za, -Xa, Zb, -Xb
+        else:
+            xa, ya, xb, yb = Xa, Za, Xb, Zb
         Lf, ra, rb, EI, EAL, q = (geom[e, 0], geom[e, 1], geom[e, 2], geom[e, 3], geom[e, 4],
                                   geom[e, 5])
-        _chord_map(Lf, ra, rb, A)
-        phia = A[0, 0] * ul[1] + A[0, 1] * ul[2] + A[0, 2] * ul[4] + A[0, 3] * ul[5]
-        phib = A[1, 0] * ul[1] + A[1, 1] * ul[2] + A[1, 2] * ul[4] + A[1, 3] * ul[5]
+        A00 = 1.0 / Lf
+        A01 = 1.0 + ra / Lf
+        A02 = -1.0 / Lf
+        A03 = rb / Lf
+        A11 = ra / Lf
+        A13 = 1.0 + rb / Lf
+        phia = A00 * ya + A01 * Ta + A02 * yb + A03 * Tb
+        phib = A00 * ya + A11 * Ta + A02 * yb + A13 * Tb
         M0 = q * Lf * Lf / 12.0
         Ma, Mb, k11, k12, k22, ok = element_basic(Lf, EI, M0, -M0, springs[e], st[e], tt[e],
                                                   yt[e], phia, phib, mscale)
@@ -474,21 +496,32 @@ def frame_forces(e0, e1, kind, dofs, geom, springs, st, tt, yt, u, Fint, Kb, wan
         ktan[e, 0] = k11
         ktan[e, 1] = k12
         ktan[e, 2] = k22
-        N = EAL * (ul[3] - ul[0])
-        fl[0] = -N
-        fl[3] = N
-        for c in range(4):
-            fl[vidx[c]] = A[0, c] * Ma + A[1, c] * Mb
+        N = EAL * (xb - xa)
+        f1 = A00 * Ma + A00 * Mb
+        f2 = A01 * Ma + A11 * Mb
+        f4 = A02 * Ma + A02 * Mb
+        f5 = A03 * Ma + A13 * Mb
         if q != 0.0:  # fixed-end forces of the load not carried by the end moments
-            fl[1] += q * Lf / 2.0 + q * ra
-            fl[2] += ra * q * Lf / 2.0 + q * ra * ra / 2.0
-            fl[4] += q * Lf / 2.0 + q * rb
-            fl[5] += -rb * q * Lf / 2.0 - q * rb * rb / 2.0
-        for i in range(6):
-            gi, sg = _perm(k, i)
-            g = dofs[e, gi]
-            if g >= 0:
-                Fint[g] += sg * fl[i]
+            f1 += q * Lf / 2.0 + q * ra
+            f2 += ra * q * Lf / 2.0 + q * ra * ra / 2.0
+            f4 += q * Lf / 2.0 + q * rb
+            f5 += -rb * q * Lf / 2.0 - q * rb * rb / 2.0
+        # back to global, in the order of the local components (beams add both ends' X to the
+        # same floor sway)
+        if k == COLUMN:  # global X = -local y, Z = local x
+            _add_at(Fint, dofs[e, 1], -N)
+            _add_at(Fint, dofs[e, 0], -f1)
+            _add_at(Fint, dofs[e, 2], f2)
+            _add_at(Fint, dofs[e, 4], N)
+            _add_at(Fint, dofs[e, 3], -f4)
+            _add_at(Fint, dofs[e, 5], f5)
+        else:
+            _add_at(Fint, dofs[e, 0], -N)
+            _add_at(Fint, dofs[e, 1], f1)
+            _add_at(Fint, dofs[e, 2], f2)
+            _add_at(Fint, dofs[e, 3], N)
+            _add_at(Fint, dofs[e, 4], f4)
+            _add_at(Fint, dofs[e, 5], f5)
     # P-Delta on the floor displacements
     ps = sway_pos((stride - 1) // 2)
     for i in range(n):
@@ -553,20 +586,53 @@ def assemble_tangent(e0, e1, kind, dofs, geom, ktan, Kb, n, stride, s0, pd):
 
 
 @njit(cache=True)
-def band_ldl_factor(K):
-    """Factor the symmetric K in lower band storage (``K[i, k] = A[i, i - k]``) in place as
-    L D L^T without pivoting. Returns False on a zero pivot.
+def frame_envelope(e0, e1, dofs, n, stride, lo, hi):
+    """Envelope of a frame's symmetric stiffness (elements ``e0:e1``, ``n`` floors of ``stride``
+    DOFs): ``lo[i]`` the first column of row ``i``'s nonzeros, ``hi[j]`` the last row whose
+    envelope reaches column ``j``. From the element connectivity (and the P-Delta coupling of the
+    sways of adjacent floors), so it bounds every tangent of the frame. An LDL^T factor fills only
+    within the envelope (George & Liu, Computer Solution of Large Sparse Positive Definite Systems,
+    1981, ch. 4): loops bounded by it skip only terms that are exactly zero in the band, so the
+    results equal the band loops' bit for bit, at ~60 % of the factor's work for the DOF order
+    here (a floor's rows before its sway reach back one floor only; see :func:`sway_pos`)."""
+    nd = lo.size
+    for i in range(nd):
+        lo[i] = i
+        hi[i] = i
+    for e in range(e0, e1):
+        for a in range(6):
+            ga = dofs[e, a]
+            if ga < 0:
+                continue
+            for b in range(6):
+                gb = dofs[e, b]
+                if 0 <= gb < lo[ga]:
+                    lo[ga] = gb
+    ps = sway_pos((stride - 1) // 2)
+    for i in range(1, n):
+        r = i * stride + ps
+        lo[r] = min(lo[r], r - stride)
+    for i in range(nd):
+        for j in range(lo[i], i):
+            hi[j] = max(hi[j], i)
 
-    Row by row; ``w[j]`` holds ``L[i, j] D[j]`` of the row being factored, so each inner term
-    is one product (Golub & Van Loan, Matrix Computations, 4th ed., Alg. 4.1.2 in band form)."""
+
+@njit(cache=True)
+def band_ldl_factor(K, lo):
+    """Factor the symmetric K in lower band storage (``K[i, k] = A[i, i - k]``) in place as
+    L D L^T without pivoting, within its envelope ``lo`` (:func:`frame_envelope`). Returns False
+    on a zero pivot.
+
+    Row by row; ``w[j - lo[i]]`` holds ``L[i, j] D[j]`` of the row being factored, so each inner
+    term is one product (Golub & Van Loan, Matrix Computations, 4th ed., Alg. 4.1.2 in band form,
+    restricted to the envelope)."""
     n, wd = K.shape
-    bw = wd - 1
     w = np.empty(wd)
     for i in range(n):
-        j0 = max(0, i - bw)
+        j0 = lo[i]
         for j in range(j0, i):
             t = K[i, i - j]
-            for kk in range(max(j0, j - bw), j):
+            for kk in range(max(j0, lo[j]), j):
                 t -= w[kk - j0] * K[j, j - kk]
             w[j - j0] = t
             K[i, i - j] = t / K[j, 0]
@@ -580,42 +646,42 @@ def band_ldl_factor(K):
 
 
 @njit(cache=True)
-def band_ldl_back(K, x):
-    """Solve L D L^T y = x in place with the factor of :func:`band_ldl_factor`."""
-    n, w = K.shape
-    bw = w - 1
+def band_ldl_back(K, x, lo, hi):
+    """Solve L D L^T y = x in place with the factor of :func:`band_ldl_factor` (envelope
+    ``lo, hi``)."""
+    n = K.shape[0]
     for i in range(n):
         t = x[i]
-        for kk in range(max(0, i - bw), i):
+        for kk in range(lo[i], i):
             t -= K[i, i - kk] * x[kk]
         x[i] = t
     for i in range(n):
         x[i] /= K[i, 0]
     for i in range(n - 1, -1, -1):
         t = x[i]
-        for kk in range(i + 1, min(n, i + bw + 1)):
+        for kk in range(i + 1, hi[i] + 1):
             t -= K[kk, kk - i] * x[kk]
         x[i] = t
 
 
 @njit(cache=True)
-def band_ldl_solve(K, x):
+def band_ldl_solve(K, x, lo, hi):
     """Solve K y = x in place (x overwritten) for a symmetric K in lower band storage, K factored
     in place (:func:`band_ldl_factor`, :func:`band_ldl_back`). Returns False on a zero pivot."""
-    if not band_ldl_factor(K):
+    if not band_ldl_factor(K, lo):
         return False
-    band_ldl_back(K, x)
+    band_ldl_back(K, x, lo, hi)
     return True
 
 
 @njit(cache=True)
-def band_matvec(K, x, y):
-    """y = A x for the symmetric A in lower band storage."""
-    n, w = K.shape
+def band_matvec(K, x, y, lo):
+    """y = A x for the symmetric A in lower band storage, envelope ``lo``."""
+    n = K.shape[0]
     for i in range(n):
         y[i] = K[i, 0] * x[i]
     for i in range(n):
-        for k in range(1, min(w, i + 1)):
+        for k in range(1, i - lo[i] + 1):
             j = i - k
             y[i] += K[i, k] * x[j]
             y[j] += K[i, k] * x[i]
@@ -624,17 +690,21 @@ def band_matvec(K, x, y):
 # ------------------------------------------------------------------------------ time integration
 @njit(cache=True)
 def _frame_step(e0, e1, kind, dofs, geom, springs, st, tt, y, yt, u, v, a, un, vn, an, ut, F,
-                Kb, K0, mass_d, rr, vt, cv, dt, ag, a0, a1, n, stride, s0, pd, mscale, fscale,
-                hscale, tol, max_iter, ktn, ktf, hfac, have_f):
+                Kb, K0, lo, hi, mass_d, rr, vt, cv, dt, ag, a0, a1, n, stride, s0, pd, mscale,
+                fscale, hscale, tol, max_iter, ktn, ktf, hfac, have):
     """One Newmark (average acceleration) step of one frame, full Newton; commits on success
     (True).
 
-    ``have_f[0]`` True says that ``F`` and ``ktn`` already hold the internal forces and element
+    ``have[0]`` True says that ``F`` and ``ktn`` already hold the internal forces and element
     tangents at the committed ``u`` and spring states: the converged evaluation of the last step,
     whose every member's local iteration converged. The first evaluation is then skipped, because
     it would repeat that one bit for bit (its spring walks start at their committed deformations
     and stop there: the same forces, the same tangents), which halves the evaluations of a step
     that converges in one Newton iteration. Set on return: True after a clean commit, else False.
+    ``have[1]`` True says that ``cv`` holds ``K_0 v`` at the committed velocity (the last
+    iteration's of a committed step): the first iteration's trial velocity is then ``-v`` and its
+    damping product ``-cv``, exactly (negation is exact in floating point). Set on return: True
+    after any commit. ``lo, hi``: the envelope of ``Kb`` and ``K0`` (:func:`frame_envelope`).
 
     The effective stiffness K_T + (4/dt^2 + 2 a0/dt) M + (2 a1/dt) K_0 is factored in ``Kb`` only
     when it changed: ``ktf`` (ne, 3) holds the element tangents it was built from and ``hfac[0]``
@@ -656,12 +726,16 @@ def _frame_step(e0, e1, kind, dofs, geom, springs, st, tt, y, yt, u, v, a, un, v
     ok = False
     clean = True
     for it in range(max_iter + 1):
-        if it > 0 or not have_f[0]:
+        if it > 0 or not have[0]:
             clean = frame_forces(e0, e1, kind, dofs, geom, springs, st, tt, yt, ut, F, Kb, False,
                                  mscale, n, stride, s0, pd, ktn) == 0
         for i in range(nd):
             vt[i] = c2 * (ut[i] - un[i]) - vn[i]
-        band_matvec(K0, vt, cv)
+        if it > 0 or not have[1]:
+            band_matvec(K0, vt, cv, lo)
+        else:  # ut = un: vt = -v, and cv held K0 v
+            for i in range(nd):
+                cv[i] = -cv[i]
         rmax = 0.0
         j = 0  # i % stride: the sway at ps, verticals and rotations alternating around it
         for i in range(nd):
@@ -694,17 +768,18 @@ def _frame_step(e0, e1, kind, dofs, geom, springs, st, tt, y, yt, u, v, a, un, v
             for i in range(nd):
                 for k in range(w):
                     Kb[i, k] += c2 * a1 * K0[i, k]
-            if not band_ldl_factor(Kb):
+            if not band_ldl_factor(Kb, lo):
                 hfac[0] = 0.0
                 break
             for e in range(e0, e1):
                 for k in range(3):
                     ktf[e, k] = ktn[e, k]
             hfac[0] = dt
-        band_ldl_back(Kb, rr)
+        band_ldl_back(Kb, rr, lo, hi)
         for i in range(nd):
             ut[i] += rr[i]
-    have_f[0] = ok and clean
+    have[0] = ok and clean
+    have[1] = ok
     if not ok:
         return False
     for e in range(e0, e1):
@@ -725,6 +800,9 @@ def static_gravity(e0, e1, kind, dofs, geom, springs, st, tt, y, yt, u, F, Kb, n
     commits the spring states. Returns the final residual / fscale."""
     nd = u.size
     rr = np.zeros(nd)
+    lo = np.empty(nd, np.int64)
+    hi = np.empty(nd, np.int64)
+    frame_envelope(e0, e1, dofs, n, stride, lo, hi)
     g0 = geom.copy()
     ktan = np.zeros((geom.shape[0], 3))
     res = 0.0
@@ -743,7 +821,7 @@ def static_gravity(e0, e1, kind, dofs, geom, springs, st, tt, y, yt, u, F, Kb, n
                 res = max(res, abs(F[i]) / fscale)
             if res < 1e-10:
                 break
-            if not band_ldl_solve(Kb, rr):
+            if not band_ldl_solve(Kb, rr, lo, hi):
                 break
             for i in range(nd):
                 u[i] += rr[i]
@@ -784,15 +862,22 @@ def run_members(k0, k1, ag_e, ag_n, dt_rec, nsub, max_level, tol, max_iter, dec,
         wmax = max(band_cols(n_lines[2 * b]), band_cols(n_lines[2 * b + 1]))
         Kfull = np.empty((2, ndm, wmax))  # per direction: the cached factor (_frame_step)
         hfac = np.zeros(2)
-        F = np.empty((2, ndm))  # per direction: the internal forces at u (_frame_step's have_f)
-        have_f = np.zeros(2, np.bool_)
+        F = np.empty((2, ndm))  # per direction: the internal forces at u (_frame_step's have)
+        cvs = np.empty((2, ndm))  # per direction: K0 v (_frame_step's have)
+        have = np.zeros((2, 2), np.bool_)
+        lo = np.empty((2, ndm), np.int64)  # per direction: the envelope (frame_envelope)
+        hi = np.empty((2, ndm), np.int64)
+        for d in range(2):
+            f = 2 * b + d
+            nd = dof_off[f + 1] - dof_off[f]
+            frame_envelope(el_off[f], el_off[f + 1], dofs, n, 1 + 2 * n_lines[f], lo[d, :nd],
+                           hi[d, :nd])
         un = np.empty(ndm)
         vn = np.empty(ndm)
         an = np.empty(ndm)
         ut = np.empty(ndm)
         rr = np.empty(ndm)
         vt = np.empty(ndm)
-        cv = np.empty(ndm)
         bu = np.empty((3, ndm))
         traj = np.empty((2, n, nsub << max_level))
         ustart = np.empty((2, n))
@@ -849,10 +934,11 @@ def run_members(k0, k1, ag_e, ag_n, dt_rec, nsub, max_level, tol, max_iter, dec,
                         fr = (js + 1.0) / msteps
                         if not _frame_step(e0, e1, kind, dofs, geom, springs, st, tt, y, yt, u, v,
                                            a, un[:nd], vn[:nd], an[:nd], ut[:nd], F[d, :nd], Kb,
-                                           K0f, md, rr[:nd], vt[:nd], cv[:nd], h, g0 + fr * (g1 - g0),
-                                           a0[f], a1[f], n, stride, so, pd, fscale[b] * htot,
-                                           fscale[b], fscale[b] * htot, tol, max_iter,
-                                           ktn, ktf, hfac[d:d + 1], have_f[d:d + 1]):
+                                           K0f, lo[d, :nd], hi[d, :nd], md, rr[:nd], vt[:nd],
+                                           cvs[d, :nd], h, g0 + fr * (g1 - g0), a0[f], a1[f], n,
+                                           stride, so, pd, fscale[b] * htot, fscale[b],
+                                           fscale[b] * htot, tol, max_iter, ktn, ktf,
+                                           hfac[d:d + 1], have[d]):
                             ok = False
                             break
                         for i in range(n):
@@ -878,7 +964,7 @@ def run_members(k0, k1, ag_e, ag_n, dt_rec, nsub, max_level, tol, max_iter, dec,
                         for e in range(e0, e1):
                             st[e] = bs[e]
                             y[e] = by[e]
-                    have_f[d] = False  # F was at the failed trial, not at the restored u
+                    have[d, :] = False  # F was at the failed trial, cv at the old v
                     level += 1
                 ok_all = ok_all and ok
                 m_used[d] = msteps

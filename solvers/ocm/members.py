@@ -345,12 +345,13 @@ def _spring_trial(p, s, t, c, d, fresh):
 
 
 @njit(cache=True, inline="always")
-def element_basic(Lf, EI, M0a, M0b, p, s, t, y, phia, phib, mscale):
+def element_basic(Lf, EI, M0a, M0b, p, s, t, tw, y, phia, phib, mscale):
     """End moments and 2x2 basic tangent of one member for chord rotations ``phia, phib``.
 
     ``p`` (3, NPARAM) springs (end a, end b, shear), ``s`` (3, NSTATE) committed states, ``t``
-    trial states (out), ``y`` (3,) spring deformations (in: starting guess, out: solution).
-    Returns (Ma, Mb, k11, k12, k22, converged).
+    trial states (out), ``tw`` (3,) out: whether ``t[c]`` holds spring ``c``'s walked trial
+    state (False: the trial state is the committed one, ``t[c]`` not written), ``y`` (3,) spring
+    deformations (in: starting guess, out: solution). Returns (Ma, Mb, k11, k12, k22, converged).
     """
     k11 = 4.0 * EI / Lf
     k12 = 2.0 * EI / Lf
@@ -398,13 +399,11 @@ def element_basic(Lf, EI, M0a, M0b, p, s, t, y, phia, phib, mscale):
             y[0] += 0.5 * d0
             y[1] += 0.5 * d1
             y[2] += 0.5 * d2
-    # springs that ended where they were committed: their trial state is the committed one
-    if act0 and not fr0:
-        t[0, :] = s[0, :]
-    if act1 and not fr1:
-        t[1, :] = s[1, :]
-    if act2 and not fr2:
-        t[2, :] = s[2, :]
+    # springs that ended where they were committed: their trial state is the committed one,
+    # which a commit need not copy
+    tw[0] = fr0
+    tw[1] = fr1
+    tw[2] = fr2
     # tangent: inverse of the series flexibility
     c = Lf / (6.0 * EI)
     f11 = 2.0 * c
@@ -445,11 +444,12 @@ def _add_at(x, g, val):
 
 
 @njit(cache=True)
-def frame_forces(e0, e1, kind, dofs, geom, springs, st, tt, yt, u, Fint, Kb, want_k, mscale,
-                 n, stride, s0, pd, ktan):
+def frame_forces(e0, e1, kind, dofs, geom, springs, st, tt, tw, yt, u, Fint, Kb, want_k,
+                 mscale, n, stride, s0, pd, ktan):
     """Internal forces ``Fint`` (nd,) and banded tangent ``Kb`` (nd, bw+1) of one frame at ``u``.
 
-    Elements ``e0:e1``; committed spring states ``st``, trial ``tt`` (out), spring deformations
+    Elements ``e0:e1``; committed spring states ``st``, trial ``tt`` (out; ``tw`` (ne, 3) out:
+    which of them were walked, :func:`element_basic`; :func:`commit_springs`), spring deformations
     ``yt`` (in: guess, out: solution). P-Delta: ``pd`` (nj,) = weight above / storey height,
     storeys ``s0:s0+n``. ``ktan`` (ne, 3): every element's basic tangent (k11, k12, k22), out,
     from which :func:`assemble_tangent` builds ``Kb`` (here when ``want_k``). Returns the number
@@ -490,7 +490,7 @@ def frame_forces(e0, e1, kind, dofs, geom, springs, st, tt, yt, u, Fint, Kb, wan
         phib = A00 * ya + A11 * Ta + A02 * yb + A13 * Tb
         M0 = q * Lf * Lf / 12.0
         Ma, Mb, k11, k12, k22, ok = element_basic(Lf, EI, M0, -M0, springs[e], st[e], tt[e],
-                                                  yt[e], phia, phib, mscale)
+                                                  tw[e], yt[e], phia, phib, mscale)
         if not ok:
             bad += 1
         ktan[e, 0] = k11
@@ -689,8 +689,8 @@ def band_matvec(K, x, y, lo):
 
 # ------------------------------------------------------------------------------ time integration
 @njit(cache=True)
-def _frame_step(e0, e1, kind, dofs, geom, springs, st, tt, y, yt, u, v, a, un, vn, an, ut, F,
-                Kb, K0, lo, hi, mass_d, rr, vt, cv, dt, ag, a0, a1, n, stride, s0, pd, mscale,
+def _frame_step(e0, e1, kind, dofs, geom, springs, st, tt, tw, y, yt, u, v, a, un, vn, an, ut,
+                F, Kb, K0, lo, hi, mass_d, rr, vt, cv, dt, ag, a0, a1, n, stride, s0, pd, mscale,
                 fscale, hscale, tol, max_iter, ktn, ktf, hfac, have):
     """One Newmark (average acceleration) step of one frame, full Newton; commits on success
     (True).
@@ -727,8 +727,8 @@ def _frame_step(e0, e1, kind, dofs, geom, springs, st, tt, y, yt, u, v, a, un, v
     clean = True
     for it in range(max_iter + 1):
         if it > 0 or not have[0]:
-            clean = frame_forces(e0, e1, kind, dofs, geom, springs, st, tt, yt, ut, F, Kb, False,
-                                 mscale, n, stride, s0, pd, ktn) == 0
+            clean = frame_forces(e0, e1, kind, dofs, geom, springs, st, tt, tw, yt, ut, F, Kb,
+                                 False, mscale, n, stride, s0, pd, ktn) == 0
         for i in range(nd):
             vt[i] = c2 * (ut[i] - un[i]) - vn[i]
         if it > 0 or not have[1]:
@@ -782,15 +782,23 @@ def _frame_step(e0, e1, kind, dofs, geom, springs, st, tt, y, yt, u, v, a, un, v
     have[1] = ok
     if not ok:
         return False
-    for e in range(e0, e1):
-        for k in range(3):
-            st[e, k, :] = tt[e, k, :]
-            y[e, k] = yt[e, k]
+    commit_springs(e0, e1, st, tt, tw, y, yt)
     for i in range(nd):
         a[i] = c1 * (ut[i] - un[i]) - 2.0 * c2 * vn[i] - an[i]
         v[i] = c2 * (ut[i] - un[i]) - vn[i]
         u[i] = ut[i]
     return True
+
+
+@njit(cache=True, inline="always")
+def commit_springs(e0, e1, st, tt, tw, y, yt):
+    """Commit the trial spring states and deformations of elements ``e0:e1`` (only the walked
+    states are copied: the others are the committed ones)."""
+    for e in range(e0, e1):
+        for k in range(3):
+            if tw[e, k]:
+                st[e, k, :] = tt[e, k, :]
+            y[e, k] = yt[e, k]
 
 
 @njit(cache=True)
@@ -805,6 +813,7 @@ def static_gravity(e0, e1, kind, dofs, geom, springs, st, tt, y, yt, u, F, Kb, n
     frame_envelope(e0, e1, dofs, n, stride, lo, hi)
     g0 = geom.copy()
     ktan = np.zeros((geom.shape[0], 3))
+    tw = np.zeros((geom.shape[0], 3), np.bool_)
     res = 0.0
     for inc in range(1, steps + 1):
         for e in range(e0, e1):
@@ -813,8 +822,8 @@ def static_gravity(e0, e1, kind, dofs, geom, springs, st, tt, y, yt, u, F, Kb, n
             for k in range(3):
                 yt[e, k] = y[e, k]
         for it in range(30):
-            frame_forces(e0, e1, kind, dofs, g0, springs, st, tt, yt, u, F, Kb, True, mscale, n,
-                         stride, s0, pd, ktan)
+            frame_forces(e0, e1, kind, dofs, g0, springs, st, tt, tw, yt, u, F, Kb, True, mscale,
+                         n, stride, s0, pd, ktan)
             res = 0.0
             for i in range(nd):
                 rr[i] = -F[i]
@@ -825,26 +834,24 @@ def static_gravity(e0, e1, kind, dofs, geom, springs, st, tt, y, yt, u, F, Kb, n
                 break
             for i in range(nd):
                 u[i] += rr[i]
-        for e in range(e0, e1):
-            for k in range(3):
-                st[e, k, :] = tt[e, k, :]
-                y[e, k] = yt[e, k]
+        commit_springs(e0, e1, st, tt, tw, y, yt)
     return res
 
 
 @njit(parallel=True, cache=True)
 def run_members(k0, k1, ag_e, ag_n, dt_rec, nsub, max_level, tol, max_iter, dec, s_off, cos_t,
                 sin_t, height, pd, dof_off, el_off, n_lines, kind, dofs, geom, springs, st, y,
-                U, V, Acc, mass_d, K0, band_off, a0, a1, fscale, tt, yt, bs, by, hist, drift_max,
-                drift_dir_max, roof_max, roof_dir_max, t_peak, u_peak, counts, spring_max,
-                first_yield, ktn, ktf):
+                U, V, Acc, mass_d, K0, band_off, a0, a1, fscale, tt, tw, yt, bs, by, hist,
+                drift_max, drift_dir_max, roof_max, roof_dir_max, t_peak, u_peak, counts,
+                spring_max, first_yield, ktn, ktf):
     """Advance every building from record step ``k0`` to ``k1`` (module docstring).
 
     Frame ``f = 2 b + d`` of building ``b`` holds DOFs ``dof_off[f]:dof_off[f+1]`` of ``U, V,
     Acc, mass_d`` and band rows ``band_off[f]:`` of ``K0`` (its initial tangent, (rows, wmax));
     ``spring_max`` (ne, 3) largest |deformation| of every spring, ``first_yield`` (ne, 3) the
     time its deformation first reached the yield (flexure) / ultimate (shear) point, -1 if never;
-    ``tt, yt`` trial and ``bs, by`` backup spring states and deformations, ``ktn, ktf`` element
+    ``tt, tw, yt`` trial and ``bs, by`` backup spring states and deformations (``tw``:
+    :func:`frame_forces`), ``ktn, ktf`` element
     tangents now and of the cached factorisation (:func:`_frame_step`) (scratch, (ne, 3, ...);
     each building uses only its own rows).
     Other arguments as :func:`solvers.ocm.kernel.run_window`.
@@ -932,9 +939,9 @@ def run_members(k0, k1, ag_e, ag_n, dt_rec, nsub, max_level, tol, max_iter, dec,
                     done = 0
                     for js in range(msteps):
                         fr = (js + 1.0) / msteps
-                        if not _frame_step(e0, e1, kind, dofs, geom, springs, st, tt, y, yt, u, v,
-                                           a, un[:nd], vn[:nd], an[:nd], ut[:nd], F[d, :nd], Kb,
-                                           K0f, lo[d, :nd], hi[d, :nd], md, rr[:nd], vt[:nd],
+                        if not _frame_step(e0, e1, kind, dofs, geom, springs, st, tt, tw, y, yt,
+                                           u, v, a, un[:nd], vn[:nd], an[:nd], ut[:nd],
+                                           F[d, :nd], Kb, K0f, lo[d, :nd], hi[d, :nd], md, rr[:nd], vt[:nd],
                                            cvs[d, :nd], h, g0 + fr * (g1 - g0), a0[f], a1[f], n,
                                            stride, so, pd, fscale[b] * htot, fscale[b],
                                            fscale[b] * htot, tol, max_iter, ktn, ktf,
@@ -1057,8 +1064,8 @@ def frame_initial_state(model: MemberModel, p_delta=True):
                                 np.zeros_like(pd), W * H, W)
         yt[:] = y
         frame_forces(e0, e1, model.el_kind, model.el_dofs, model.el_geom, model.springs, st, tt,
-                     yt, u, F, Kb, True, W * H, n, stride, so, np.zeros_like(pd),
-                     np.zeros((model.el_kind.size, 3)))
+                     np.zeros((ne, 3), np.bool_), yt, u, F, Kb, True, W * H, n, stride, so,
+                     np.zeros_like(pd), np.zeros((ne, 3)))
         K0s.append(Kb.copy())
         # lateral stiffness: static condensation of the massless joint DOFs
         K = _dense(Kb)
@@ -1131,6 +1138,7 @@ def simulate_members(model: MemberModel, ag_east, ag_north, dt, opt=None,
     spring_max = np.zeros((ne, 3))
     first_yield = np.full((ne, 3), -1.0)
     tt = st.copy()
+    tw = np.zeros((ne, 3), np.bool_)
     yt = y.copy()
     bs = st.copy()
     by = y.copy()
@@ -1145,7 +1153,7 @@ def simulate_members(model: MemberModel, ag_east, ag_north, dt, opt=None,
                     float(opt.tol), int(opt.max_iter), dec, model.s_off, ct, stn, model.height,
                     pd, model.dof_off, model.el_off, model.n_lines, model.el_kind,
                     model.el_dofs, model.el_geom, model.springs, st, y, U, V, Acc, mass_d, K0,
-                    band_off, a0, a1, fscale, tt, yt, bs, by, hist, drift_max, drift_dir,
+                    band_off, a0, a1, fscale, tt, tw, yt, bs, by, hist, drift_max, drift_dir,
                     roof_max, roof_dir, t_peak, u_peak, counts, spring_max, first_yield,
                     ktn, ktf)
         if progress is not None:

@@ -437,6 +437,31 @@ def _perm(kind, i):
 
 
 @njit(cache=True, inline="always")
+def _predict_springs(p, s, t, tw, y, kt, Lf, phia, phib):
+    """Starting guess of a member's spring deformations ``y`` (3,) at chord rotations
+    ``phia, phib``, from the solution ``y`` of its last evaluation at ``kt[3], kt[4]`` and that
+    solution's tangents (basic ``kt[0:3]``, springs' in ``t`` where walked (``tw``), else ``s``):
+    the end moments change by ``K_b dphi`` and each spring takes its share of it with its own
+    tangent (the linearised state determination of a series system; Spacone, Filippou & Taucer
+    1996, Earthq. Eng. Struct. Dyn. 25(7), the element's deformation increments from its last
+    flexibility). Exact while every spring stays on its branch, so the local iteration then
+    converges at its first check (one walk per spring instead of two); elsewhere it is only a
+    better start. A spring whose tangent is not positive keeps its deformation."""
+    dpa = phia - kt[3]
+    dpb = phib - kt[4]
+    if dpa == 0.0 and dpb == 0.0:
+        return
+    dMa = kt[0] * dpa + kt[1] * dpb
+    dMb = kt[1] * dpa + kt[2] * dpb
+    for c in range(3):
+        if p[c, 0] <= 0.0:
+            continue
+        k = t[c, KT] if tw[c] else s[c, KT]
+        if k > 0.0:
+            y[c] += (dMa if c == 0 else (dMb if c == 1 else (dMa + dMb) / Lf)) / k
+
+
+@njit(cache=True, inline="always")
 def _add_at(x, g, val):
     """x[g] += val unless g < 0 (a fixed DOF)."""
     if g >= 0:
@@ -451,7 +476,9 @@ def frame_forces(e0, e1, kind, dofs, geom, springs, st, tt, tw, yt, u, Fint, Kb,
     Elements ``e0:e1``; committed spring states ``st``, trial ``tt`` (out; ``tw`` (ne, 3) out:
     which of them were walked, :func:`element_basic`; :func:`commit_springs`), spring deformations
     ``yt`` (in: guess, out: solution). P-Delta: ``pd`` (nj,) = weight above / storey height,
-    storeys ``s0:s0+n``. ``ktan`` (ne, 3): every element's basic tangent (k11, k12, k22), out,
+    storeys ``s0:s0+n``. ``ktan`` (ne, 5): every element's basic tangent (k11, k12, k22) and the
+    chord rotations (phi_a, phi_b) it was evaluated at (in: of the last evaluation, for the
+    predictor of :func:`_predict_springs`; out),
     from which :func:`assemble_tangent` builds ``Kb`` (here when ``want_k``). Returns the number
     of elements whose local iteration did not converge.
     """
@@ -489,6 +516,7 @@ def frame_forces(e0, e1, kind, dofs, geom, springs, st, tt, tw, yt, u, Fint, Kb,
         phia = A00 * ya + A01 * Ta + A02 * yb + A03 * Tb
         phib = A00 * ya + A11 * Ta + A02 * yb + A13 * Tb
         M0 = q * Lf * Lf / 12.0
+        _predict_springs(springs[e], st[e], tt[e], tw[e], yt[e], ktan[e], Lf, phia, phib)
         Ma, Mb, k11, k12, k22, ok = element_basic(Lf, EI, M0, -M0, springs[e], st[e], tt[e],
                                                   tw[e], yt[e], phia, phib, mscale)
         if not ok:
@@ -496,6 +524,8 @@ def frame_forces(e0, e1, kind, dofs, geom, springs, st, tt, tw, yt, u, Fint, Kb,
         ktan[e, 0] = k11
         ktan[e, 1] = k12
         ktan[e, 2] = k22
+        ktan[e, 3] = phia
+        ktan[e, 4] = phib
         N = EAL * (xb - xa)
         f1 = A00 * Ma + A00 * Mb
         f2 = A01 * Ma + A11 * Mb
@@ -812,7 +842,7 @@ def static_gravity(e0, e1, kind, dofs, geom, springs, st, tt, y, yt, u, F, Kb, n
     hi = np.empty(nd, np.int64)
     frame_envelope(e0, e1, dofs, n, stride, lo, hi)
     g0 = geom.copy()
-    ktan = np.zeros((geom.shape[0], 3))
+    ktan = np.zeros((geom.shape[0], 5))
     tw = np.zeros((geom.shape[0], 3), np.bool_)
     res = 0.0
     for inc in range(1, steps + 1):
@@ -1065,7 +1095,7 @@ def frame_initial_state(model: MemberModel, p_delta=True):
         yt[:] = y
         frame_forces(e0, e1, model.el_kind, model.el_dofs, model.el_geom, model.springs, st, tt,
                      np.zeros((ne, 3), np.bool_), yt, u, F, Kb, True, W * H, n, stride, so,
-                     np.zeros_like(pd), np.zeros((ne, 3)))
+                     np.zeros_like(pd), np.zeros((ne, 5)))
         K0s.append(Kb.copy())
         # lateral stiffness: static condensation of the massless joint DOFs
         K = _dense(Kb)
@@ -1142,7 +1172,7 @@ def simulate_members(model: MemberModel, ag_east, ag_north, dt, opt=None,
     yt = y.copy()
     bs = st.copy()
     by = y.copy()
-    ktn = np.zeros((ne, 3))
+    ktn = np.zeros((ne, 5))
     ktf = np.zeros((ne, 3))
     win = max(1, int(round(opt.window_s / dt)))
     numba.set_parallel_chunksize(1)

@@ -8,6 +8,11 @@ with ``xllcorner`` the first centre is half a cell east of it.
 CRS: the ``.prj`` beside the file (or beside the zip, or inside it), as WKT or the old ARC/INFO
 ``Projection UTM / Zone / Datum / Yshift`` form (UTM on WGS84 and geographic WGS84 are understood);
 the config's ``crs`` overrides it.
+
+Why not GDAL's AAIGrid driver (through rasterio, which the project has): it reads a value that is not
+a number (``1 x``) as 0 and ignores values beyond ``ncols`` in a row, so a damaged grid becomes a
+plausible DEM with no warning (GDAL 3.10 through rasterio 1.4, checked on a 2 x 2 file). This reader stops with an error naming the
+file and the bad value, or the number of values found against the header's ``nrows x ncols``.
 """
 
 from __future__ import annotations

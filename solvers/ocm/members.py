@@ -446,7 +446,11 @@ def _predict_springs(p, s, t, tw, y, kt, Lf, phia, phib):
     1996, Earthq. Eng. Struct. Dyn. 25(7), the element's deformation increments from its last
     flexibility). Exact while every spring stays on its branch, so the local iteration then
     converges at its first check (one walk per spring instead of two); elsewhere it is only a
-    better start. A spring whose tangent is not positive keeps its deformation."""
+    better start. A spring whose tangent is not positive keeps its deformation. ``kt[3]`` NaN:
+    no prediction (the last evaluation belongs to a failed step, not to ``y``:
+    :func:`_frame_step`)."""
+    if np.isnan(kt[3]):
+        return
     dpa = phia - kt[3]
     dpb = phib - kt[4]
     if dpa == 0.0 and dpb == 0.0:
@@ -811,6 +815,13 @@ def _frame_step(e0, e1, kind, dofs, geom, springs, st, tt, tw, y, yt, u, v, a, u
     have[0] = ok and clean
     have[1] = ok
     if not ok:
+        # the last evaluation's tangents and chord rotations belong to the failed iterate, while
+        # the next evaluation starts from the committed deformations: predicting from that
+        # mismatch sent a member's local iteration astray, and one generated building then failed
+        # every record step after its first failure (index 754 of bench_ocm's 1,000). The next
+        # evaluation starts unpredicted and makes ktn consistent again.
+        for e in range(e0, e1):
+            ktn[e, 3] = np.nan
         return False
     commit_springs(e0, e1, st, tt, tw, y, yt)
     for i in range(nd):

@@ -5,8 +5,11 @@ Layout (CF conventions 1.8, section 9 and appendix H.2.1, orthogonal multidimens
 
 * dimension ``<station>`` (``gauge``, ``building``) with an integer coordinate of the same name
   (a gauge's number, a building's CCD ``bid``); the station's name, when it has one, is the string
-  variable ``<station>_name`` with ``cf_role = timeseries_id`` (else the integer carries it);
-  string coordinates are avoided because CF checkers and GDAL refuse them;
+  variable ``<station>_name`` with ``cf_role = timeseries_id`` (else the integer carries it),
+  written as a char array (dimension ``<station>_name_strlen``, UTF-8) rather than the netCDF-4
+  ``string`` type, which CF 1.8 allows but cfchecks 4.1 refuses ("vlen types not supported") and
+  classic netCDF readers cannot read; xarray reads it back as strings. String coordinates are
+  avoided because CF checkers and GDAL refuse them; the integer coordinate has ``units = "1"``;
 * ``x(<station>)``, ``y(<station>)``: projected coordinates in m with the ``crs`` grid mapping;
 * ``time(time)``: ``seconds since <time_origin>`` (``standard_name = time``, standard calendar),
   where the origin is the date the simulation's t = 0 stands for (config ``products.time_origin``);
@@ -53,7 +56,7 @@ def write_timeseries(path, *, station: str, ids, x, y, crs, times, variables: di
 
     ids = np.asarray(ids, np.int32)
     coords = {
-        station: (station, ids, {"long_name": id_long_name or f"{station} number"}),
+        station: (station, ids, {"long_name": id_long_name or f"{station} number", "units": "1"}),
         "x": (station, np.asarray(x, np.float64),
               {"units": "m", "standard_name": "projection_x_coordinate", "axis": "X",
                "long_name": f"x of the {station}{xy_long_name}", "grid_mapping": "crs"}),
@@ -80,6 +83,8 @@ def write_timeseries(path, *, station: str, ids, x, y, crs, times, variables: di
                            "time_origin": str(time_origin), **attrs})
     encoding = {k: {"_FillValue": None} for k in (station, "x", "y", "time")}
     encoding["time"]["dtype"] = "float64"
+    if names is not None:
+        encoding[f"{station}_name"] = {"dtype": "S1", "char_dim_name": f"{station}_name_strlen"}
     for name, (_, values, _) in variables.items():
         if np.asarray(values).dtype.kind == "f":
             encoding[name] = {"_FillValue": np.asarray(values).dtype.type(np.nan)}

@@ -186,7 +186,8 @@ class FrameWriter:
              for k, v in data.items()},
             # int32 ids (GDAL and CF checkers refuse int64; 2^31 particles is far beyond a run)
             coords={"particle": ("particle", pid.astype(np.int32) if pid.size == 0 or pid.max() < 2**31
-                                 else pid, {"long_name": "particle id (index in the input file)"}),
+                                 else pid, {"long_name": "particle id (index in the input file)",
+                                           "units": "1"}),
                     "time": ((), sim.t, {"units": "s", "long_name": "simulated time"})},
             attrs={"Conventions": "CF-1.8", "title": "SPH fluid particles at one time",
                    "step": sim.step_count, "frame": index, "dim": sim.dim, "dx": sim.dx, "h": sim.h,

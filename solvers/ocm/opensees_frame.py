@@ -151,10 +151,10 @@ class OpenSeesFrame:
             ops.load(jn, 0.0, fz, mz)
         ops.constraints("Transformation")
         ops.numberer("RCM")
-        # sparse LU: with BandGeneral (and the floors' equalDOF under the Transformation handler)
-        # the 3-bay 5-storey transient took 48.2 s, with UmfPack 1.8 s, the roof peak equal to
-        # 5e-10 of it: compare the member model with OpenSees at its best
-        ops.system("UmfPack")
+        # BandGeneral here (20 static steps, cheap): after a gravity analysis with UmfPack,
+        # OpenSees' eigen periods of the near-bilinear 5-storey frame moved by 1.4 % (not the
+        # transient: same peaks), so the periods are taken as they always were
+        ops.system("BandGeneral")
         ops.test("NormDispIncr", 1e-9, 100)
         ops.algorithm("NewtonLineSearch")
         ops.integrator("LoadControl", 1.0 / steps)
@@ -177,7 +177,10 @@ class OpenSeesFrame:
         ops.pattern("UniformExcitation", 2, 1, "-accel", 2)
         ops.constraints("Transformation")
         ops.numberer("RCM")
-        ops.system("UmfPack")  # as in gravity()
+        # sparse LU: with BandGeneral (and the floors' equalDOF under the Transformation handler)
+        # the 3-bay 5-storey transient took 48.2 s, with UmfPack 1.8 s, the roof peak equal to
+        # 5e-10 of it: compare the member model with OpenSees at its best
+        ops.system("UmfPack")
         ops.test("NormDispIncr", 1e-9, 50)
         ops.algorithm("Newton")
         ops.integrator("Newmark", 0.5, 0.25)

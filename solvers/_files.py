@@ -14,6 +14,13 @@ from pathlib import Path
 import xarray as xr
 
 
+# the per-building row ranges of the OCM model and response files (``<dim>_start``, ``<dim>_count``);
+# CF's ``sample_dimension`` is not used, because it declares a discrete sampling geometry (CF 1.8
+# section 9.3.3), which needs a featureType these files do not have (cfchecks: error 9.4)
+RAGGED_COMMENT = ("contiguous ragged layout: the building's rows of dimension {dim} are "
+                  "{dim}_start to {dim}_start + {dim}_count - 1")
+
+
 def temporary_name(path: Path) -> Path:
     """A hidden, unique name beside ``path`` (same folder, so the rename stays atomic)."""
     return path.with_name(f".{path.name}.tmp{uuid.uuid4().hex[:8]}")

@@ -56,7 +56,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from solvers._files import open_netcdf_checked, write_netcdf_atomic
+from solvers._files import RAGGED_COMMENT, open_netcdf_checked, write_netcdf_atomic
 from solvers.ocm.design import DesignConfig, Skeleton
 
 BUILDING_VARS = {
@@ -126,9 +126,11 @@ def write_models(path, skeletons: list[Skeleton], cfg: DesignConfig, history: st
     for dim, cnt in counts.items():
         start = np.concatenate([[0], np.cumsum(cnt)[:-1]]).astype(np.int32)
         data[f"{dim}_start"] = (("building",), start, {"units": "1", "long_name":
-                                f"first {dim} row of the building", "sample_dimension": dim})
+                                f"first {dim} row of the building",
+                                "comment": RAGGED_COMMENT.format(dim=dim)})
         data[f"{dim}_count"] = (("building",), cnt, {"units": "1", "long_name":
-                                f"{dim} rows of the building", "sample_dimension": dim})
+                                f"{dim} rows of the building",
+                                "comment": RAGGED_COMMENT.format(dim=dim)})
     bvals = {k: [] for k in BUILDING_VARS}
     for s in skeletons:
         d = s.design

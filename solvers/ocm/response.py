@@ -45,7 +45,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from solvers._files import open_netcdf_checked, write_netcdf_atomic
+from solvers._files import RAGGED_COMMENT, open_netcdf_checked, write_netcdf_atomic
 
 BUILDING_OUT = {
     "drift_max": ("rad", "max inter-storey drift angle (vector)"),
@@ -90,10 +90,10 @@ def write_response(path, out: dict, attrs: dict) -> Path:
         data[k] = (("building",), _cf_dtype(out[k]), {"units": u, "long_name": ln})
     cnt = np.asarray(out["storeys"], np.int32)
     data["floor_start"] = (("building",), np.concatenate([[0], np.cumsum(cnt)[:-1]]).astype(np.int32),
-                           {"units": "1", "sample_dimension": "floor",
-                            "long_name": "first floor row of the building"})
-    data["floor_count"] = (("building",), cnt, {"units": "1", "sample_dimension": "floor",
-                                                "long_name": "floor rows of the building"})
+                           {"units": "1", "long_name": "first floor row of the building",
+                            "comment": RAGGED_COMMENT.format(dim="floor")})
+    data["floor_count"] = (("building",), cnt, {"units": "1", "long_name": "floor rows of the building",
+                                                "comment": RAGGED_COMMENT.format(dim="floor")})
     fl = {"floor_level": ("1", "floor index (1 = first floor above ground)"),
           "floor_z": ("m", "floor height above the ground"),
           "storey_drift_max": ("rad", "max drift angle of the storey below (vector)"),
@@ -122,7 +122,7 @@ def write_response(path, out: dict, attrs: dict) -> Path:
     ds = xr.Dataset(data, coords={
         "time": ("time", np.asarray(out["time"], np.float64), t_attrs),
         "direction": ("direction", np.array([0, 1], np.int32),
-                      {"long_name": "horizontal direction (CRS axes)", "flag_values":
+                      {"long_name": "horizontal direction (CRS axes)", "units": "1", "flag_values":
                        np.array([0, 1], np.int32), "flag_meanings": "east north"})},
         attrs={"Conventions": "CF-1.8", "title": "OCM seismic response of buildings (tsunamicity)",
                "n_buildings": np.int32(nb), **attrs})

@@ -10,9 +10,10 @@ CRS: the ``.prj`` beside the file (or beside the zip, or inside it), as WKT or t
 the config's ``crs`` overrides it.
 
 Why not GDAL's AAIGrid driver (through rasterio, which the project has): it reads a value that is not
-a number (``1 x``) as 0 and ignores values beyond ``ncols`` in a row, so a damaged grid becomes a
-plausible DEM with no warning (GDAL 3.10 through rasterio 1.4, checked on a 2 x 2 file). This reader stops with an error naming the
-file and the bad value, or the number of values found against the header's ``nrows x ncols``.
+a number (``1 x``) as 0 and ignores values beyond ``nrows x ncols``, so a damaged grid becomes a
+plausible DEM with no warning (GDAL 3.10 through rasterio 1.4, checked on a 2 x 2 file). This
+reader stops with an error naming the file and the bad value, or the number of values found
+against the header's ``nrows x ncols``.
 """
 
 from __future__ import annotations

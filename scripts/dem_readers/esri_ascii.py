@@ -9,7 +9,7 @@ CRS: the ``.prj`` beside the file (or beside the zip, or inside it), as WKT or t
 ``Projection UTM / Zone / Datum / Yshift`` form (UTM on WGS84 and geographic WGS84 are understood);
 the config's ``crs`` overrides it.
 
-Why not GDAL's AAIGrid driver (through rasterio, which the project has): it reads a value that is not
+Why not GDAL's AAIGrid driver (through rasterio, a dependency): it reads a value that is not
 a number (``1 x``) as 0 and ignores values beyond ``nrows x ncols``, so a damaged grid becomes a
 plausible DEM with no warning (GDAL 3.10 through rasterio 1.4, checked on a 2 x 2 file). This
 reader stops with an error naming the file and the bad value, or the number of values found

@@ -95,6 +95,28 @@ def child(a) -> dict:
             "nproc": os.cpu_count()}
 
 
+class ChildFailed(RuntimeError):
+    """A benchmark child process exited non-zero (its ``returncode`` and ``stderr``)."""
+
+    def __init__(self, returncode: int, stderr: str):
+        super().__init__(f"benchmark child failed ({returncode}):\n{stderr[-3000:]}")
+        self.returncode, self.stderr = returncode, stderr
+
+
+def run_child(particles, steps: int, threads: int | None = None, params: dict | None = None) -> dict:
+    """One timed run of :func:`child` on ``particles`` in its own process; its JSON result."""
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--child", "--particles", str(particles),
+           "--steps", str(steps)]
+    if threads:
+        cmd += ["--threads", str(threads)]
+    if params:
+        cmd += ["--params", json.dumps(params)]
+    r = subprocess.run(cmd, capture_output=True, text=True, env=dict(os.environ, PYTHONPATH=str(ROOT)))
+    if r.returncode != 0:
+        raise ChildFailed(r.returncode, r.stderr)
+    return json.loads(r.stdout.strip().splitlines()[-1])
+
+
 def run_pysph(threads: int, tf: float) -> dict:
     if not PYSPH.is_file():
         raise SystemExit(f"{PYSPH}: PySPH peer benchmark not found -- fix: set PYSPH_BENCH to the "
@@ -140,18 +162,11 @@ def main(argv=None) -> int:
     runs: dict = {v: [] for v in variants}
     for _ in range(a.repeats):
         for v in variants:
-            cmd = [sys.executable, __file__, "--child", "--particles", str(part), "--steps",
-                   str(a.steps)]
-            if a.threads:
-                cmd += ["--threads", str(a.threads)]
-            if v:
-                cmd += ["--params", json.dumps({"boundary": v})]
-            env = dict(os.environ, PYTHONPATH=str(ROOT))
-            r = subprocess.run(cmd, capture_output=True, text=True, env=env)
-            if r.returncode != 0:
-                print(r.stderr, file=sys.stderr)
-                return r.returncode
-            res = json.loads(r.stdout.strip().splitlines()[-1])
+            try:
+                res = run_child(part, a.steps, a.threads, {"boundary": v} if v else None)
+            except ChildFailed as exc:
+                print(exc.stderr, file=sys.stderr)
+                return exc.returncode
             runs[v].append(res)
             print(f"solvers.sph SPHERIC 2 dx={a.dx:g} h={a.hdx:g}dx boundary={v or 'default'}: "
                   f"particles={res['particles']} (fluid {res['fluid']}) steps={res['steps']} "

@@ -31,7 +31,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -66,12 +65,9 @@ def build(path: Path) -> dict:
 
 
 def serial(path: Path, steps: int, threads: int) -> dict:
-    cmd = [sys.executable, str(ROOT / "benchmarks" / "bench_sph.py"), "--child", "--particles",
-           str(path), "--steps", str(steps), "--threads", str(threads)]
-    r = subprocess.run(cmd, capture_output=True, text=True, env=dict(os.environ, PYTHONPATH=str(ROOT)))
-    if r.returncode != 0:
-        raise SystemExit(f"serial run failed ({r.returncode}):\n{r.stderr[-3000:]}")
-    return json.loads(r.stdout.strip().splitlines()[-1])
+    from bench_sph import run_child
+
+    return run_child(path, steps, threads)
 
 
 def mpi(path: Path, steps: int, ranks: int) -> dict:

@@ -104,6 +104,18 @@ def test_rates_match_cpu_in_double(boundary):
     _assert_close(_rates(cpu), _rates(gpu), 1e-12, boundary)
 
 
+def test_rates_match_cpu_with_the_riemann_term():
+    """The Riemann dissipation (fluid pairs along their line, wall pairs along the wall normal,
+    which each backend reads from the wall table its own way) in both backends' rate loops."""
+    cpu, gpu = _pair(*_dam(), cpu_steps=20, riemann_limiter=3.0)
+    off = _rates(Simulation(ParticleState.from_arrays(cpu.state.arrays(), pid=cpu.state.pid),
+                            cpu.attrs, SPHParams(), walls=cpu.walls))
+    on = _rates(cpu)
+    # the term acts on this state (else the comparison below would not test it)
+    assert np.abs(on["az"] - off["az"]).max() > 1e-3 * 9.81
+    _assert_close(on, _rates(gpu), 1e-12, "riemann")
+
+
 def test_rates_match_cpu_in_3d():
     """The 3D paths (the 4 x 4 mDBC solve, y neighbours): a small hydrostatic tank."""
     arrays, attrs = cases.hydrostatic_tank_3d(length=0.04, width=0.03, depth=0.03, dx=0.01)

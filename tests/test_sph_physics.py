@@ -103,3 +103,50 @@ def test_rate_constants_switch_terms_off():
     assert c.dd_c == pytest.approx(2 * 0.1 * H * 20)
     assert c.dd_hyd == pytest.approx(1000 * 9.81 / 400)
     assert c.b_coef == pytest.approx(400 * 1000 / 7)
+
+
+def test_riemann_dissipation_by_hand():
+    """Zhang, Hu & Adams (2017): P* - p_bar = beta rho_ab c0 dU / 2, beta = min(3 dU / c0, 1),
+    dU = -v_ab . e_ab (compression), in the momentum form 2 (P* - p_bar) / (rho_a rho_b)."""
+    xa, xb, va, vb, rho_a, rho_b, _ = _pair()
+    x_ab, v_ab = xa - xb, va - vb
+    r = float(np.linalg.norm(x_ab))
+    vdx = float(v_ab @ x_ab)
+    du = -vdx / r  # 1.17 m/s approach speed along the line
+    c0, rho_ab = 20.0, 0.5 * (rho_a + rho_b)
+    beta = min(3.0 * du / c0, 1.0)  # 0.176: the limiter is active
+    pstar_excess = 0.5 * beta * rho_ab * c0 * du
+    want = 2.0 * pstar_excess / (rho_a * rho_b)
+    assert P.riemann_pi(3.0, c0, vdx, 1.0 / r, rho_a, rho_b) == pytest.approx(want, rel=1e-13)
+    # a fast impact saturates the limiter: the full acoustic impedance rho_ab c0 dU
+    assert P.riemann_pi(300.0, c0, vdx, 1.0 / r, rho_a, rho_b) == pytest.approx(
+        rho_ab * c0 * du / (rho_a * rho_b), rel=1e-13)
+    assert P.riemann_pi(3.0, c0, -vdx, 1.0 / r, rho_a, rho_b) == 0.0  # separating pair
+    assert P.riemann_pi(0.0, c0, vdx, 1.0 / r, rho_a, rho_b) == 0.0   # off
+    c = P.rate_constants(H, 3, 20.0, 1000.0, (0, 0, -9.81), 1e-6, 0.0, 0.02, 2, 0.1, 7.0,
+                         riemann=3.0)
+    assert c.riemann == 3.0 and c.c0 == 20.0
+
+
+def test_riemann_wall_dissipation_acts_on_the_normal_speed_only():
+    """Zhang, Hu & Adams (2017) at a wall: the mirrored state doubles the fluid's normal speed into
+    the wall, dU = 2 max(-v_ab . n, 0); sliding along the wall (v . n = 0) costs nothing."""
+    rho_a, rho_b, c0 = 1005.0, 1000.0, 20.0
+    rho_ab = 0.5 * (rho_a + rho_b)
+    n = np.array([0.0, 0.0, 1.0])                  # floor normal, out of the solid
+    v_into = np.array([0.4, 0.0, -0.5])            # 0.5 m/s down into the floor, 0.4 along it
+    du = 2 * 0.5
+    want = rho_ab * min(3.0 * du * du, c0 * du) / (rho_a * rho_b)
+    assert P.riemann_wall_pi(3.0, c0, float(v_into @ n), rho_a, rho_b) == pytest.approx(want, rel=1e-13)
+    assert P.riemann_wall_pi(3.0, c0, float(np.array([2.0, 1.0, 0.0]) @ n), rho_a, rho_b) == 0.0
+    assert P.riemann_wall_pi(3.0, c0, 0.3, rho_a, rho_b) == 0.0   # leaving the wall
+    # through the pair function: a fluid particle sliding over a wall particle ahead of it and
+    # below (an approaching pair) gets no Riemann term, only the pair's pressure
+    C = P.rate_constants(H, 3, c0, 1000.0, (0, 0, -9.81), 0.0, 0.0, 0.0, 0, 0.1, 7.0, riemann=3.0)
+    C0 = P.rate_constants(H, 3, c0, 1000.0, (0, 0, -9.81), 0.0, 0.0, 0.0, 0, 0.1, 7.0)
+    x_ab = np.array([-0.008, 0.0, 0.006])          # b ahead (+x) and below
+    r2 = float(x_ab @ x_ab)
+    args = (*x_ab, r2, 2.0, 0.0, 0.0, 1.0, rho_a, rho_b, 1e-3, 1e-3, False, *n)
+    assert P.fluid_pair(*args, C)[:3] == pytest.approx(P.fluid_pair(*args, C0)[:3], rel=1e-15)
+    args = (*x_ab, r2, 0.0, 0.0, -0.5, 1.0, rho_a, rho_b, 1e-3, 1e-3, False, *n)
+    assert P.fluid_pair(*args, C)[2] > P.fluid_pair(*args, C0)[2]  # pushed back out of the wall

@@ -34,6 +34,9 @@ PHYSICS = {  # CLI name -> (SPHParams field, type, help)
     "--wall-viscosity": ("wall_viscosity", float,
                          "factor on --alpha for fluid-wall pairs (default 1; 0: no numerical wall "
                          "friction; DualSPHysics' ViscoBoundFactor)"),
+    "--riemann-limiter": ("riemann_limiter", float,
+                          "Riemann dissipation of Zhang, Hu & Adams 2017 with their low-"
+                          "dissipation limiter (3 in the paper; default 0: off)"),
     "--density-diffusion": ("density_diffusion", str,
                             "fourtakas (default) | molteni | none (the study)"),
     "--delta": ("delta", float, "density diffusion coefficient (default 0.1)"),

@@ -70,6 +70,11 @@ class WallTable:
         n = int(self.pid.max()) + 1 if self.pid.size else 0
         self.slot = np.full(n, -1, np.int32)
         self.slot[self.pid] = np.arange(self.pid.size, dtype=np.int32)
+        # unit normal of the wall out of the solid (the direction of ``wall``; a boundary particle
+        # lies at least dx/2 inside, so |wall| > 0)
+        length = np.sqrt((self.wall ** 2).sum(axis=1))
+        self.normal = np.divide(self.wall, length[:, None], out=np.zeros_like(self.wall),
+                                where=length[:, None] > 0)
 
     @classmethod
     def from_arrays(cls, arrays: dict, kind, pid=None) -> "WallTable | None":

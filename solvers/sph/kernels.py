@@ -144,6 +144,23 @@ def tait_pressure(rho, rho0, b_coef, gamma):
     return b_coef * ((np.asarray(rho) / rho0) ** gamma - 1.0)
 
 
+@njit(cache=True, parallel=True)
+def gather_wall_normals(kind, pid, slot, normal, nbx, nby, nbz):
+    """The unit wall normal of every boundary particle held, in the state's order, from the wall
+    table (``normal[slot[pid]]``; 0 for fluid and open-boundary particles): the rate loop then
+    reads it beside the positions instead of through two indirections per pair."""
+    for i in prange(kind.shape[0]):
+        sj = slot[pid[i]] if kind[i] == BOUNDARY and pid[i] < slot.shape[0] else -1
+        if sj >= 0:
+            nbx[i] = normal[sj, 0]
+            nby[i] = normal[sj, 1]
+            nbz[i] = normal[sj, 2]
+        else:
+            nbx[i] = 0.0
+            nby[i] = 0.0
+            nbz[i] = 0.0
+
+
 BLOCK = 64   # particles per parallel work item (one neighbour buffer each)
 NBUF = 1024  # neighbour buffer length; a particle with more candidates gets its own buffer
 
@@ -161,7 +178,7 @@ def _boundary_rates(i, drho_i, drho, ax, ay, az, xsx, xsy, xsz):
 
 
 @njit(cache=True, parallel=True, fastmath=FASTMATH)
-def compute_rates(x, y, z, vx, vy, vz, rho, pr2, mass, kind, halo,
+def compute_rates(x, y, z, vx, vy, vz, rho, pr2, mass, kind, halo, nbx, nby, nbz,
                   cell, cell_start, fluid_before, near_fluid, ncx, ncy, ncz, reach, C,
                   ax, ay, az, drho, xsx, xsy, xsz):
     """Rates of every held non-halo particle, gathered over its neighbours (threads over blocks of
@@ -171,6 +188,8 @@ def compute_rates(x, y, z, vx, vy, vz, rho, pr2, mass, kind, halo,
     composed of the terms of :mod:`solvers.sph.physics`.
     Boundary (dynamic, Crespo et al. 2007): density rate only; acceleration and XSPH are zero.
     Sums run over all held particles (own and halo) in the cells within ``reach`` of the target's.
+    ``nb*[j]``: the unit wall normal of boundary particle j (:func:`gather_wall_normals`; read only
+    by the wall Riemann term, ``C.riemann`` > 0; arrays of length 1 otherwise).
 
     Two passes per particle: the candidates of its rows of cells are compacted branch-free into a
     buffer of the neighbours within 2h, then the pair terms run over the buffer without a distance
@@ -255,9 +274,18 @@ def compute_rates(x, y, z, vx, vy, vz, rho, pr2, mass, kind, halo,
                 dx = xi - x[j]
                 dy = yi - y[j]
                 dz = zi - z[j]
+                b_fluid = kind[j] == FLUID
+                if C.riemann != 0.0:
+                    n_x = nbx[j]
+                    n_y = nby[j]
+                    n_z = nbz[j]
+                else:
+                    n_x = 0.0
+                    n_y = 0.0
+                    n_z = 0.0
                 tx, ty, tz, td, tdd, tsx, tsy, tsz = P.fluid_pair(
                     dx, dy, dz, dx * dx + dy * dy + dz * dz, vxi - vx[j], vyi - vy[j], vzi - vz[j],
-                    mass[j], rhoi, rho[j], pri, pr2[j], kind[j] == FLUID, C)
+                    mass[j], rhoi, rho[j], pri, pr2[j], b_fluid, n_x, n_y, n_z, C)
                 sax += tx
                 say += ty
                 saz += tz

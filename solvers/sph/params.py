@@ -69,6 +69,7 @@ class SPHParams:
     c0: float | None = None           # reference speed of sound (m s-1); None: file attribute
     alpha: float = 0.02               # artificial viscosity (Monaghan 1992); 0 = off (the study)
     wall_viscosity: float = 1.0       # factor on alpha for fluid-wall pairs (0: no numerical wall friction)
+    riemann_limiter: float = 0.0      # Riemann dissipation (Zhang, Hu & Adams 2017; 3 = theirs); 0 = off
     density_diffusion: str = "fourtakas"  # "none" (the study) | "molteni" | "fourtakas"
     delta: float = 0.1                # density diffusion coefficient
     boundary_rho_floor: bool = True   # boundary densities kept >= rho0 (no suction)
@@ -102,6 +103,7 @@ class SPHParams:
                              f"{list(MDBC_EXTRAPOLATION)}")
         checks = {"gamma": self.gamma > 0, "nu": self.nu >= 0, "xsph_eps": 0 <= self.xsph_eps <= 1,
                   "alpha": self.alpha >= 0, "wall_viscosity": self.wall_viscosity >= 0,
+                  "riemann_limiter": self.riemann_limiter >= 0,
                   "delta": self.delta >= 0, "cfl": 0 < self.cfl <= 1,
                   "force_coef": 0 < self.force_coef <= 1, "visc_coef": 0 < self.visc_coef <= 1,
                   "reach": self.reach in (1, 2, 3), "skin": 0 < self.skin <= 1}

@@ -139,6 +139,34 @@ def monaghan_pi(alpha_c0_2h, vdx, inv_r2e_rsum):
 
 
 @njit(inline="always")
+def riemann_pi(limiter, c0, vdx, inv_r, rho_a, rho_b):
+    """Dissipation of the linearised Riemann solver with the low-dissipation limiter of Zhang, Hu &
+    Adams (2017, J. Comput. Phys. 335, eqs. 13-19), in the slot of Pi_ab. Along the pair's line the
+    interface pressure is ``P* = (p_a + p_b)/2 + beta rho_ab c0 (U_L - U_R)/2`` with the compression
+    ``U_L - U_R = -v_ab . x_ab / r`` and ``beta = min(limiter max(U_L - U_R, 0) / c0, 1)``
+    (``limiter`` = 3 in the paper). Its dissipative part, in the momentum form 2 P* / (rho_a rho_b)::
+
+        Pi_ab = rho_ab min(limiter dU^2, c0 dU) / (rho_a rho_b),  dU = max(-v_ab.x_ab / r, 0)
+
+    quadratic in the approach speed (a von Neumann-Richtmyer viscosity) where the flow is smooth,
+    the full acoustic impedance rho c0 dU at an impact; 0 for separating pairs. ``limiter`` 0: off."""
+    du = max(-vdx * inv_r, 0.0)
+    return 0.5 * (rho_a + rho_b) * min(limiter * du * du, c0 * du) / (rho_a * rho_b)
+
+
+@njit(inline="always")
+def riemann_wall_pi(limiter, c0, vn, rho_a, rho_b):
+    """:func:`riemann_pi` of a fluid particle a and a wall particle b, along the wall's normal
+    (Zhang, Hu & Adams 2017, Sec. 3.3: the wall's state is the fluid's mirrored, so the jump is
+    twice the fluid's normal speed into the wall): ``dU = 2 max(-v_ab . n_b, 0)`` with ``n_b`` the
+    wall's unit normal out of the solid (``vn`` = v_ab . n_b). It depends on the normal speed only:
+    fluid sliding along a wall is not slowed, as it would be by a dissipation along each pair's
+    line (the pairs ahead of a sliding particle approach it)."""
+    du = 2.0 * max(-vn, 0.0)
+    return 0.5 * (rho_a + rho_b) * min(limiter * du * du, c0 * du) / (rho_a * rho_b)
+
+
+@njit(inline="always")
 def lo_shao_viscosity(m_f, nu4, r2, inv_r2e_rsum):
     """Coefficient of v_ab in dv_a/dt of the laminar viscosity of Lo & Shao (2002), the last term of
     eq. 2.3 (written there with x_ab . grad W, as Lo & Shao have it)::
@@ -180,10 +208,13 @@ def density_diffusion(rho_a, rho_b, rho_h_ab, m_f, inv_rho_b):
 
 
 @njit(inline="always")
-def fluid_pair(dx, dy, dz, r2, vxab, vyab, vzab, m_b, rho_a, rho_b, pr2_a, pr2_b, b_is_fluid, C):
+def fluid_pair(dx, dy, dz, r2, vxab, vyab, vzab, m_b, rho_a, rho_b, pr2_a, pr2_b, b_is_fluid, nbx,
+               nby, nbz, C):
     """Every pair term of a fluid target a and a source b inside the support (0 < r < 2h): returns
     ``(dv_x, dv_y, dv_z, drho, diff, xs_x, xs_y, xs_z)``, the pair's share of the acceleration
-    (pressure with Monaghan's Pi_ab, eq. 2.3, and Lo & Shao's viscosity), of continuity (2.5), of the
+    (pressure with Monaghan's Pi_ab, eq. 2.3, plus the Riemann dissipation of
+    :func:`riemann_pi` (fluid pairs) or :func:`riemann_wall_pi` (wall pairs, ``n*b`` the wall's unit
+    normal) when ``C.riemann`` > 0, and Lo & Shao's viscosity), of continuity (2.5), of the
     density-diffusion sum (times 2 delta h c0 in :func:`fluid_rates`) and of the XSPH sum (without
     eps sigma); ``(dx, dy, dz) = x_ab``, ``r2 = |x_ab|^2``, ``v*ab = v_a - v_b``, ``C`` the
     :class:`RateConstants`. Fluid-boundary pairs take ``ac_wall`` and no XSPH or diffusion. Both
@@ -195,7 +226,14 @@ def fluid_pair(dx, dy, dz, r2, vxab, vyab, vzab, m_b, rho_a, rho_b, pr2_a, pr2_b
     m_f = m_b * (C.sdw * dw * inv_r)
     isf = 1.0 if b_is_fluid else 0.0
     ac = C.ac if b_is_fluid else C.ac_wall
-    cp = momentum_pressure(m_f, pr2_a, pr2_b, monaghan_pi(ac, vdx, inv_r2e_rsum))
+    pi_ab = monaghan_pi(ac, vdx, inv_r2e_rsum)
+    if C.riemann != 0.0:
+        if b_is_fluid:
+            pi_ab += riemann_pi(C.riemann, C.c0, vdx, inv_r, rho_a, rho_b)
+        else:
+            pi_ab += riemann_wall_pi(C.riemann, C.c0, vxab * nbx + vyab * nby + vzab * nbz,
+                                     rho_a, rho_b)
+    cp = momentum_pressure(m_f, pr2_a, pr2_b, pi_ab)
     cv = lo_shao_viscosity(m_f, C.nu4, r2, inv_r2e_rsum)
     cw = isf * xsph_weight(m_b, w, inv_rsum)
     diff = isf * density_diffusion(rho_a, rho_b, fourtakas_hydrostatic(C.dd_hyd, dz), m_f, inv_rho_b)
@@ -255,6 +293,8 @@ class RateConstants(NamedTuple):
     gy: float
     gz: float
     dbc: float          # 1: boundary particles integrate continuity (dbc); 0: their density is set
+    riemann: float      # limiter of the Riemann dissipation (Zhang et al. 2017; 0: off)
+    c0: float           # reference speed of sound (m s-1)
 
 
 @njit(inline="always")
@@ -295,10 +335,12 @@ def gauss_solve(A, n):
 
 def rate_constants(h: float, dim: int, c0: float, rho0: float, gravity, nu: float, xsph_eps: float,
                    alpha: float, dd_mode: int, delta: float, gamma: float,
-                   dbc: bool = True, wall_viscosity: float = 1.0) -> RateConstants:
+                   dbc: bool = True, wall_viscosity: float = 1.0,
+                   riemann: float = 0.0) -> RateConstants:
     """The record of :class:`RateConstants` for one run (``dd_mode``: 0 none, 1 Molteni, 2 Fourtakas;
     ``dbc``: boundary densities from continuity, False when a wall treatment sets them;
-    ``wall_viscosity``: the factor on alpha for fluid-boundary pairs, DualSPHysics' ViscoBoundFactor)."""
+    ``wall_viscosity``: the factor on alpha for fluid-boundary pairs, DualSPHysics' ViscoBoundFactor;
+    ``riemann``: the limiter of :func:`riemann_pi`, 0 off)."""
     sigma = kernel_sigma(h, dim)
     gx, gy, gz = (float(v) for v in gravity)
     g = math.sqrt(gx * gx + gy * gy + gz * gz)
@@ -309,4 +351,4 @@ def rate_constants(h: float, dim: int, c0: float, rho0: float, gravity, nu: floa
         dd_c=2.0 * delta * h * c0 if dd_mode != 0 else 0.0,
         dd_hyd=rho0 * g / (c0 * c0) if dd_mode == 2 else 0.0,
         rho0=rho0, inv_rho0=1.0 / rho0, b_coef=c0 * c0 * rho0 / gamma, gamma=gamma,
-        gx=gx, gy=gy, gz=gz, dbc=1.0 if dbc else 0.0)
+        gx=gx, gy=gy, gz=gz, dbc=1.0 if dbc else 0.0, riemann=float(riemann), c0=float(c0))

@@ -91,10 +91,15 @@ class Simulation:
                              "boundary particle (variables wall_x/y/z, area_x/y/z, building_id of "
                              f"the particle-file contract), which this file does not have -- fix: "
                              f"{REBUILD_FIX}; or run --boundary dbc")
+        if p.riemann_limiter > 0 and walls is None and np.any(state.kind == K.BOUNDARY):
+            raise ValueError(f"{source}: --riemann-limiter needs the wall normal of every boundary "
+                             "particle (variables wall_x/y/z of the particle-file contract), which "
+                             f"this file does not have -- fix: {REBUILD_FIX}; or --riemann-limiter 0")
         self.consts = P.rate_constants(self.h, self.dim, self.c0, self.rho0, self.gravity, p.nu,
                                        p.xsph_eps, p.alpha, self.dd_mode, p.delta, p.gamma,
                                        dbc=self.boundary_mode == BOUNDARY_METHODS["dbc"],
-                                       wall_viscosity=p.wall_viscosity)
+                                       wall_viscosity=p.wall_viscosity,
+                                       riemann=p.riemann_limiter)
         self.backend = make_backend(
             p.backend, consts=self.consts, rho0=self.rho0, b_coef=self.b_coef, gamma=p.gamma,
             reach=p.reach, boundary_mode=self.boundary_mode,
@@ -269,7 +274,7 @@ class Simulation:
         self._refresh_halos()
 
     def _evaluate(self) -> None:
-        self.backend.rates(self.state)
+        self.backend.rates(self.state, self.walls)
 
     def dt_limits(self) -> dict:
         """The three time-step limits (s) at the current rates (global over ranks)."""

@@ -46,8 +46,9 @@ class Backend(Protocol):
         """The wall treatment's boundary densities at the current state (mdbc, adami); the count of
         boundary particles that fell back to rho0 (no fluid within reach)."""
 
-    def rates(self, state) -> None:
-        """Accelerations, density rates and XSPH velocities of the own particles."""
+    def rates(self, state, walls=None) -> None:
+        """Accelerations, density rates and XSPH velocities of the own particles; ``walls``: the
+        :class:`~solvers.sph.boundaries.WallTable` (its normals serve the wall Riemann term)."""
 
     def step_limits(self, state) -> tuple[float, float, float]:
         """(max v^2, max |a|^2, max fluid density) over own particles, for the time-step limits."""

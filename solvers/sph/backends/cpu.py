@@ -18,6 +18,7 @@ from ..params import BOUNDARY_METHODS
 from ..state import Workspace, pack_rows, unpack_rows
 
 PARALLEL_CHUNK = 8  # blocks of 64 particles per dynamic chunk of the rate loop
+NO_NORMAL = np.zeros(1)  # the wall normals' place when the wall Riemann term is off
 
 
 def host_cell_order(state, origin, counts, inv_cell):
@@ -124,14 +125,20 @@ class CPUBackend:
                 self.mdbc_extrapolation, self.rho_floor_b)
         return 0
 
-    def rates(self, state) -> None:
+    def rates(self, state, walls=None) -> None:
         s, ws = state, self.ws
+        if self.consts.riemann != 0.0 and walls is not None:
+            nb = (ws.nbx, ws.nby, ws.nbz)
+            K.gather_wall_normals(s.kind, s.pid, walls.slot, walls.normal, *nb)
+        else:
+            nb = (NO_NORMAL, NO_NORMAL, NO_NORMAL)
         K.tait_pr2(s.rho, self.rho0, self.b_coef, self.gamma, ws.pr2)
         ncx, ncy, ncz = self.grid
         # dynamic chunks of 8 blocks (512 particles): a thread that the OS preempts, or that got
         # the expensive fluid blocks, no longer holds the others up at the end of the loop
         prev = numba.set_parallel_chunksize(PARALLEL_CHUNK)
         K.compute_rates(s.x, s.y, s.z, s.vx, s.vy, s.vz, s.rho, ws.pr2, s.mass, s.kind, s.halo,
+                        *nb,
                         ws.cell, self.cell_start, self.fluid_before, self.near_fluid,
                         ncx, ncy, ncz, self.reach, self.consts,
                         ws.ax, ws.ay, ws.az, ws.drho, ws.xsx, ws.xsy, ws.xsz)

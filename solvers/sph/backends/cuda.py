@@ -319,8 +319,9 @@ if cuda is not None:
             pr2[i] = P.tait_pr2(rho[i], inv_rho0, b_coef, gamma)
 
     @cuda.jit
-    def _k_rates(x, y, z, vx, vy, vz, rho, pr2, mass, kind, halo, cell, cell_start, fluid_before,
-                 near_fluid, ncx, ncy, ncz, reach, C, ax, ay, az, drho, xsx, xsy, xsz):
+    def _k_rates(x, y, z, vx, vy, vz, rho, pr2, mass, kind, halo, pid, slot, normal, cell,
+                 cell_start, fluid_before, near_fluid, ncx, ncy, ncz, reach, C, ax, ay, az, drho,
+                 xsx, xsy, xsz):
         """One thread per target; the sums of :func:`solvers.sph.kernels.compute_rates`."""
         i = cuda.grid(1)
         if i >= x.shape[0] or halo[i] != 0:
@@ -390,9 +391,18 @@ if cuda is not None:
                     dz = zi - z[j]
                     r2 = dx * dx + dy * dy + dz * dz
                     if r2 < h4 and r2 > 0.0:
+                        nbx = 0.0
+                        nby = 0.0
+                        nbz = 0.0
+                        if C.riemann != 0.0 and kind[j] == BOUNDARY:
+                            sj = slot[pid[j]]
+                            if sj >= 0:
+                                nbx = normal[sj, 0]
+                                nby = normal[sj, 1]
+                                nbz = normal[sj, 2]
                         tx, ty, tz, td, tdd, tsx, tsy, tsz = P.fluid_pair(
                             dx, dy, dz, r2, vxi - vx[j], vyi - vy[j], vzi - vz[j], mass[j], rhoi,
-                            rho[j], pri, pr2[j], kind[j] == FLUID, C)
+                            rho[j], pri, pr2[j], kind[j] == FLUID, nbx, nby, nbz, C)
                         sax += tx
                         say += ty
                         saz += tz
@@ -611,6 +621,8 @@ class CUDABackend:
         self.origin = None
         self.inv_cell = None
         self._walls = None     # (walls object, slot, wall) on the device
+        self._wall_normals = None  # (walls object, slot, unit normals) on the device
+        self._no_normals = None
         self._red = cuda.device_array(8, np.float64)
         self._ired = cuda.device_array(2, np.int32)
         self._host_cells = None
@@ -786,16 +798,30 @@ class CUDABackend:
         self.dirty = True
         return int(self._ired.copy_to_host()[0])
 
-    def rates(self, state) -> None:
+    def _normals(self, walls):
+        """(slot, unit normals) of the wall table on the device, uploaded once per table."""
+        if walls is None:
+            if self._no_normals is None:
+                self._no_normals = (cuda.to_device(np.full(1, -1, np.int32)),
+                                    cuda.to_device(np.zeros((1, 3), self.ftype)))
+            return self._no_normals
+        if self._wall_normals is None or self._wall_normals[0] is not walls:
+            self._wall_normals = (walls, cuda.to_device(walls.slot),
+                                  cuda.to_device(np.ascontiguousarray(walls.normal, self.ftype)))
+        return self._wall_normals[1:]
+
+    def rates(self, state, walls=None) -> None:
         if self.n == 0:
             return
         d, w, cb = self.d, self.w, self.cellbuf
         C = self.consts
         _k_tait_pr2[_blocks(self.n), TPB](d["rho"], C.inv_rho0, C.b_coef, C.gamma, w["pr2"])
         ncx, ncy, ncz = self.grid
+        slot, normal = self._normals(walls)
         _k_rates[_blocks(self.n), TPB](
             d["x"], d["y"], d["z"], d["vx"], d["vy"], d["vz"], d["rho"], w["pr2"], d["mass"],
-            d["kind"], d["halo"], w["cell"], cb["start"], cb["fluid"], cb["near"], ncx, ncy, ncz,
+            d["kind"], d["halo"], d["pid"], slot, normal, w["cell"], cb["start"], cb["fluid"],
+            cb["near"], ncx, ncy, ncz,
             self.reach, C, w["ax"], w["ay"], w["az"], w["drho"], w["xsx"], w["xsy"], w["xsz"])
 
     def step_limits(self, state):
@@ -942,7 +968,7 @@ def kernel_signatures(precision: str = "double") -> dict:
         "_k_fill_cells": (I4, I4, I4, I4),
         "_k_per_cell": (I4, I4, I4) + cells + (2, U1),
         "_k_tait_pr2": (F, C.inv_rho0, C.b_coef, C.gamma, F),
-        "_k_rates": (F,) * 9 + (I1, I1, I4, I4, I4, U1) + cells + (2, C) + (F,) * 7,
+        "_k_rates": (F,) * 9 + (I1, I1, I8, I4, W, I4, I4, I4, U1) + cells + (2, C) + (F,) * 7,
         "_k_adami": (F,) * 5 + (I1, I1, I4, I4, U1) + cells + (r, r, r, r, 2, C, f, I4),
         "_k_mdbc": (F,) * 5 + (I1, I1, I8, I4, W, I4, I4, U1) + cells
                    + (r, r, r, r, 2, C, True, 0, f, I4),

@@ -3,7 +3,8 @@ and the signal metrics of pressure and force series.
 
 Variants: every wall treatment (``--boundary``) with both schemes, ``default`` (the solver's
 defaults: density diffusion and artificial viscosity, see solvers/sph/params.py) and ``study`` (the
-study's scheme: neither). ``study-dbc`` is the study's method exactly. The names ``default`` and
+study's scheme: neither). ``study-dbc`` is the study's method exactly; ``default-mdbc-riemann`` adds
+the Riemann dissipation (``--riemann-limiter 3``). The names ``default`` and
 ``study`` alone mean the solver's default boundary.
 """
 
@@ -28,6 +29,9 @@ ALL_VARIANTS = [f"{s}-{b}" for s in SCHEMES for b in BOUNDARIES]
 # experiments with the mDBC options (not in ALL_VARIANTS)
 VARIANTS.update({f"{k}-mdbc-hydro": [*a, "--boundary", "mdbc", "--mdbc-extrapolation", "hydrostatic"]
                  for k, a in SCHEMES.items()})
+# the Riemann dissipation of Zhang, Hu & Adams (2017) with their limiter, on the default scheme
+VARIANTS["default-mdbc-riemann"] = [*SCHEMES["default"], "--boundary", "mdbc",
+                                    "--riemann-limiter", "3"]
 log = logging.getLogger("validation")
 
 

@@ -275,14 +275,13 @@ def compute_rates(x, y, z, vx, vy, vz, rho, pr2, mass, kind, halo, nbx, nby, nbz
                 dy = yi - y[j]
                 dz = zi - z[j]
                 b_fluid = kind[j] == FLUID
-                if C.riemann != 0.0:
+                n_x = 0.0
+                n_y = 0.0
+                n_z = 0.0
+                if C.riemann != 0.0 and not b_fluid:  # the normals' memory traffic: walls only
                     n_x = nbx[j]
                     n_y = nby[j]
                     n_z = nbz[j]
-                else:
-                    n_x = 0.0
-                    n_y = 0.0
-                    n_z = 0.0
                 tx, ty, tz, td, tdd, tsx, tsy, tsz = P.fluid_pair(
                     dx, dy, dz, dx * dx + dy * dy + dz * dz, vxi - vx[j], vyi - vy[j], vzi - vz[j],
                     mass[j], rhoi, rho[j], pri, pr2[j], b_fluid, n_x, n_y, n_z, C)

@@ -43,6 +43,23 @@ variant ``study-dbc``; figures in solvers/sph/README.md):
                        P1 / P3 / P4 instead of +8 / -4 / -23 %; with adami +64 / +41 / -30 %) and
                        P3's raw/2 ms ratio is 1.68: not the default.
 
+``riemann_limiter``    the dissipation of a linearised Riemann solver with the low-dissipation limiter
+                       of Zhang, Hu & Adams (2017) (:func:`solvers.sph.physics.riemann_pi`; 3 in the
+                       paper; default 0: off). Between fluid particles it acts along the pair's line;
+                       at walls along the wall's normal (the mirrored wall state,
+                       ``riemann_wall_pi``), because along each pair's line it also brakes fluid
+                       sliding over the wall. SPHERIC Test 2, dx 0.05 m, 0-2 s, limiter 3: P1-P4 RMS
+                       35/67/76/61 -> 18/25/45/54 % of the measured peaks, P1's first peak 52.9 ->
+                       13.0 kPa (11.2 measured), water heights unchanged (H1-H4 7/8/16/2 -> 8/7/17/2
+                       % of their peaks); with the pair line at walls the surge slowed (H 20/10/29/4
+                       %). Dam breaks on a wall (H/40, to t sqrt(g/H) = 8, stable): the first impact
+                       peaks come down to the measured ones (Lobovsky P1 20.7 -> 10.9, P4 1.30 ->
+                       0.49 rho g H against 2.84 and 0.52; Buchner P1 1.66 -> 0.73 against 0.69),
+                       wall-pressure RMS lower on 5 of 6 signals, raw/2 ms peaks 1.02-1.18 (1.23-1.47
+                       without), the wall force's peak 1.27 -> 0.95 rho g H^2 (Lobovsky); but the
+                       plateaus after the impact drop by 4-10 % of their values (Lobovsky P1 +8 ->
+                       +12 %, P3 -4 -> 0 %, P4 -24 -> -28 %; Buchner P1 -19 -> -29 %), so it is not
+                       yet the default.
 ``boundary_rho_floor`` (default True) is part of the boundary method rather than of the study's
 equations: boundary densities are not allowed below rho0, as in DualSPHysics' dynamic boundaries,
 because a wall the water leaves would otherwise suck fluid particles in with negative pressure.

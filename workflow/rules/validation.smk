@@ -6,8 +6,8 @@
 
 VALIDATION = os.path.join(config["results_dir"], "validation")
 VAL = config["validation"]
-# every wall treatment with both schemes (scripts/_validation.py)
-VALIDATION_VARIANTS = ("default-dbc", "default-mdbc", "study-dbc", "study-mdbc")
+# every wall treatment with both schemes, and the Riemann dissipation on the default (scripts/_validation.py)
+VALIDATION_VARIANTS = ("default-dbc", "default-mdbc", "study-dbc", "study-mdbc", "default-mdbc-riemann")
 
 
 rule validate_hydrostatic:

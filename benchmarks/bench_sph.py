@@ -12,6 +12,7 @@ increase per particle (bytes).
 
     python benchmarks/bench_sph.py [--steps 20] [--threads N] [--pysph [--pysph-tf 0.004]]
         [--boundary dbc,mdbc --repeats 3]   (the wall treatments side by side, interleaved)
+        [--riemann-limiter 0,3 --repeats 3] (without and with the Riemann dissipation)
 
 ``--pysph`` runs the peer baseline ``../shared/bench/pysph_spheric2.sh`` (beside the checkout; another
 path with ``$PYSPH_BENCH``) in the same command with the same thread count and
@@ -141,6 +142,9 @@ def main(argv=None) -> int:
     ap.add_argument("--boundary", default=None,
                     help="comma-separated wall treatments to compare (e.g. dbc,mdbc; default: the "
                          "solver's default), each run --repeats times, interleaved")
+    ap.add_argument("--riemann-limiter", default=None,
+                    help="comma-separated limiters of the Riemann dissipation to run side by side "
+                         "(e.g. 0,3; with the default boundary), interleaved")
     ap.add_argument("--repeats", type=int, default=1, help="interleaved repeats of each variant")
     ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--particles", default=None, help=argparse.SUPPRESS)
@@ -158,17 +162,26 @@ def main(argv=None) -> int:
 
         arrays, attrs = cases.spheric_test2(dx=a.dx, hdx=a.hdx)
         write_particle_file(part, arrays, attrs)
-    variants = a.boundary.split(",") if a.boundary else [None]
+    if a.boundary and a.riemann_limiter:
+        ap.error("--boundary and --riemann-limiter: compare one option at a time")
+    if a.riemann_limiter:
+        variants = [f"riemann_limiter={float(v):g}" for v in a.riemann_limiter.split(",")]
+    else:
+        variants = [f"boundary={v}" for v in a.boundary.split(",")] if a.boundary else [None]
     runs: dict = {v: [] for v in variants}
     for _ in range(a.repeats):
         for v in variants:
+            params = None
+            if v:
+                key, val = v.split("=")
+                params = {key: float(val) if key == "riemann_limiter" else val}
             try:
-                res = run_child(part, a.steps, a.threads, {"boundary": v} if v else None)
+                res = run_child(part, a.steps, a.threads, params)
             except ChildFailed as exc:
                 print(exc.stderr, file=sys.stderr)
                 return exc.returncode
             runs[v].append(res)
-            print(f"solvers.sph SPHERIC 2 dx={a.dx:g} h={a.hdx:g}dx boundary={v or 'default'}: "
+            print(f"solvers.sph SPHERIC 2 dx={a.dx:g} h={a.hdx:g}dx {v or 'defaults'}: "
                   f"particles={res['particles']} (fluid {res['fluid']}) steps={res['steps']} "
                   f"wall_s={res['wall_s']:.2f} threads={res['threads']} particle_steps_per_s="
                   f"{res['particle_steps_per_s']:.4g} per_thread={res['per_thread']:.4g} "
@@ -176,7 +189,7 @@ def main(argv=None) -> int:
                   f"bytes_per_particle={res['bytes_per_particle']:.0f}", flush=True)
     for v, rs in runs.items():
         ps = sorted(r["particle_steps_per_s"] for r in rs)
-        print(f"boundary={v or 'default'}: best {ps[-1]:.4g}, median {float(np.median(ps)):.4g} "
+        print(f"{v or 'defaults'}: best {ps[-1]:.4g}, median {float(np.median(ps)):.4g} "
               f"particle-steps/s over {len(ps)} interleaved runs")
     if len(variants) == 2 and all(variants):
         b0 = [r["wall_s"] for r in runs[variants[0]]]

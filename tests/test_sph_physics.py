@@ -140,13 +140,20 @@ def test_riemann_wall_dissipation_acts_on_the_normal_speed_only():
     assert P.riemann_wall_pi(3.0, c0, float(v_into @ n), rho_a, rho_b) == pytest.approx(want, rel=1e-13)
     assert P.riemann_wall_pi(3.0, c0, float(np.array([2.0, 1.0, 0.0]) @ n), rho_a, rho_b) == 0.0
     assert P.riemann_wall_pi(3.0, c0, 0.3, rho_a, rho_b) == 0.0   # leaving the wall
-    # through the pair function: a fluid particle sliding over a wall particle ahead of it and
-    # below (an approaching pair) gets no Riemann term, only the pair's pressure
+    # through the wall pair function: a fluid particle sliding over a wall particle ahead of it
+    # and below (an approaching pair) gets no Riemann term; one moving into the wall is pushed out
     C = P.rate_constants(H, 3, c0, 1000.0, (0, 0, -9.81), 0.0, 0.0, 0.0, 0, 0.1, 7.0, riemann=3.0)
-    C0 = P.rate_constants(H, 3, c0, 1000.0, (0, 0, -9.81), 0.0, 0.0, 0.0, 0, 0.1, 7.0)
     x_ab = np.array([-0.008, 0.0, 0.006])          # b ahead (+x) and below
     r2 = float(x_ab @ x_ab)
-    args = (*x_ab, r2, 2.0, 0.0, 0.0, 1.0, rho_a, rho_b, 1e-3, 1e-3, False, *n)
-    assert P.fluid_pair(*args, C)[:3] == pytest.approx(P.fluid_pair(*args, C0)[:3], rel=1e-15)
-    args = (*x_ab, r2, 0.0, 0.0, -0.5, 1.0, rho_a, rho_b, 1e-3, 1e-3, False, *n)
-    assert P.fluid_pair(*args, C)[2] > P.fluid_pair(*args, C0)[2]  # pushed back out of the wall
+    assert P.wall_riemann_pair(*x_ab, r2, 2.0, 0.0, 0.0, 1.0, rho_a, rho_b, *n, C) == (0.0, 0.0, 0.0)
+    got = np.array(P.wall_riemann_pair(*x_ab, r2, 0.0, 0.0, -0.5, 1.0, rho_a, rho_b, *n, C))
+    r = math.sqrt(r2)
+    q = r / H
+    F = SIGMA3 / H * (-0.75 * (2 - q) ** 2 if q >= 1 else -3 * q + 2.25 * q * q) / r
+    pi = rho_ab * min(3.0 * 1.0 ** 2, c0 * 1.0) / (rho_a * rho_b)   # dU = 2 x 0.5 m/s
+    assert np.allclose(got, -1.0 * pi * F * x_ab, rtol=1e-13, atol=0)  # -m_b Pi grad_a W
+    assert got[2] > 0  # up, out of the floor
+    # the fluid pair function leaves wall pairs to it: no Riemann term there
+    C0 = P.rate_constants(H, 3, c0, 1000.0, (0, 0, -9.81), 0.0, 0.0, 0.0, 0, 0.1, 7.0)
+    args = (*x_ab, r2, 0.0, 0.0, -0.5, 1.0, rho_a, rho_b, 1e-3, 1e-3, False)
+    assert P.fluid_pair(*args, C) == P.fluid_pair(*args, C0)

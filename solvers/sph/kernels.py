@@ -274,17 +274,9 @@ def compute_rates(x, y, z, vx, vy, vz, rho, pr2, mass, kind, halo, nbx, nby, nbz
                 dx = xi - x[j]
                 dy = yi - y[j]
                 dz = zi - z[j]
-                b_fluid = kind[j] == FLUID
-                n_x = 0.0
-                n_y = 0.0
-                n_z = 0.0
-                if C.riemann != 0.0 and not b_fluid:  # the normals' memory traffic: walls only
-                    n_x = nbx[j]
-                    n_y = nby[j]
-                    n_z = nbz[j]
                 tx, ty, tz, td, tdd, tsx, tsy, tsz = P.fluid_pair(
                     dx, dy, dz, dx * dx + dy * dy + dz * dz, vxi - vx[j], vyi - vy[j], vzi - vz[j],
-                    mass[j], rhoi, rho[j], pri, pr2[j], b_fluid, n_x, n_y, n_z, C)
+                    mass[j], rhoi, rho[j], pri, pr2[j], kind[j] == FLUID, C)
                 sax += tx
                 say += ty
                 saz += tz
@@ -293,6 +285,22 @@ def compute_rates(x, y, z, vx, vy, vz, rho, pr2, mass, kind, halo, nbx, nby, nbz
                 sxx += tsx
                 sxy += tsy
                 sxz += tsz
+            if C.riemann != 0.0:
+                # the wall pairs' Riemann term, along the wall normals (a pass of its own: the
+                # pair loop above stays as it is without the term)
+                for k in range(m):
+                    j = buf[k]
+                    if kind[j] != BOUNDARY:
+                        continue
+                    dx = xi - x[j]
+                    dy = yi - y[j]
+                    dz = zi - z[j]
+                    tx, ty, tz = P.wall_riemann_pair(
+                        dx, dy, dz, dx * dx + dy * dy + dz * dz, vxi - vx[j], vyi - vy[j],
+                        vzi - vz[j], mass[j], rhoi, rho[j], nbx[j], nby[j], nbz[j], C)
+                    sax += tx
+                    say += ty
+                    saz += tz
             (ax[i], ay[i], az[i], drho[i], xsx[i], xsy[i],
              xsz[i]) = P.fluid_rates(sax, say, saz, sd, sdd, sxx, sxy, sxz, C)
 

@@ -208,13 +208,12 @@ def density_diffusion(rho_a, rho_b, rho_h_ab, m_f, inv_rho_b):
 
 
 @njit(inline="always")
-def fluid_pair(dx, dy, dz, r2, vxab, vyab, vzab, m_b, rho_a, rho_b, pr2_a, pr2_b, b_is_fluid, nbx,
-               nby, nbz, C):
+def fluid_pair(dx, dy, dz, r2, vxab, vyab, vzab, m_b, rho_a, rho_b, pr2_a, pr2_b, b_is_fluid, C):
     """Every pair term of a fluid target a and a source b inside the support (0 < r < 2h): returns
     ``(dv_x, dv_y, dv_z, drho, diff, xs_x, xs_y, xs_z)``, the pair's share of the acceleration
     (pressure with Monaghan's Pi_ab, eq. 2.3, plus the Riemann dissipation of
-    :func:`riemann_pi` (fluid pairs) or :func:`riemann_wall_pi` (wall pairs, ``n*b`` the wall's unit
-    normal) when ``C.riemann`` > 0, and Lo & Shao's viscosity), of continuity (2.5), of the
+    :func:`riemann_pi` between fluid particles when ``C.riemann`` > 0 (its wall pairs:
+    :func:`wall_riemann_pair`), and Lo & Shao's viscosity), of continuity (2.5), of the
     density-diffusion sum (times 2 delta h c0 in :func:`fluid_rates`) and of the XSPH sum (without
     eps sigma); ``(dx, dy, dz) = x_ab``, ``r2 = |x_ab|^2``, ``v*ab = v_a - v_b``, ``C`` the
     :class:`RateConstants`. Fluid-boundary pairs take ``ac_wall`` and no XSPH or diffusion. Both
@@ -227,18 +226,29 @@ def fluid_pair(dx, dy, dz, r2, vxab, vyab, vzab, m_b, rho_a, rho_b, pr2_a, pr2_b
     isf = 1.0 if b_is_fluid else 0.0
     ac = C.ac if b_is_fluid else C.ac_wall
     pi_ab = monaghan_pi(ac, vdx, inv_r2e_rsum)
-    if C.riemann != 0.0:
-        if b_is_fluid:
-            pi_ab += riemann_pi(C.riemann, C.c0, vdx, inv_r, rho_a, rho_b)
-        else:
-            pi_ab += riemann_wall_pi(C.riemann, C.c0, vxab * nbx + vyab * nby + vzab * nbz,
-                                     rho_a, rho_b)
+    if C.riemann != 0.0 and b_is_fluid:
+        pi_ab += riemann_pi(C.riemann, C.c0, vdx, inv_r, rho_a, rho_b)
     cp = momentum_pressure(m_f, pr2_a, pr2_b, pi_ab)
     cv = lo_shao_viscosity(m_f, C.nu4, r2, inv_r2e_rsum)
     cw = isf * xsph_weight(m_b, w, inv_rsum)
     diff = isf * density_diffusion(rho_a, rho_b, fourtakas_hydrostatic(C.dd_hyd, dz), m_f, inv_rho_b)
     return (cp * dx + cv * vxab, cp * dy + cv * vyab, cp * dz + cv * vzab, continuity(m_f, vdx),
             diff, -cw * vxab, -cw * vyab, -cw * vzab)
+
+
+@njit(inline="always")
+def wall_riemann_pair(dx, dy, dz, r2, vxab, vyab, vzab, m_b, rho_a, rho_b, nbx, nby, nbz, C):
+    """The acceleration of fluid particle a from :func:`riemann_wall_pi` with wall particle b (unit
+    normal ``n*b``), in the slot of Pi_ab of :func:`momentum_pressure`: ``-m_b Pi_ab grad_a W_ab``.
+    Kept out of :func:`fluid_pair` (whose sum it adds to) so that the rate loops read the wall
+    normals in a pass over the wall neighbours only, and the scheme without the term runs the
+    pair loop it had."""
+    r = math.sqrt(r2)
+    dw = cubic_dwdq(r * C.inv_h)
+    m_f = m_b * (C.sdw * dw / r)
+    c = momentum_pressure(m_f, 0.0, 0.0, riemann_wall_pi(
+        C.riemann, C.c0, vxab * nbx + vyab * nby + vzab * nbz, rho_a, rho_b))
+    return c * dx, c * dy, c * dz
 
 
 @njit(inline="always")

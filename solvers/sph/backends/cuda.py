@@ -391,18 +391,19 @@ if cuda is not None:
                     dz = zi - z[j]
                     r2 = dx * dx + dy * dy + dz * dz
                     if r2 < h4 and r2 > 0.0:
-                        nbx = 0.0
-                        nby = 0.0
-                        nbz = 0.0
+                        tx, ty, tz, td, tdd, tsx, tsy, tsz = P.fluid_pair(
+                            dx, dy, dz, r2, vxi - vx[j], vyi - vy[j], vzi - vz[j], mass[j], rhoi,
+                            rho[j], pri, pr2[j], kind[j] == FLUID, C)
                         if C.riemann != 0.0 and kind[j] == BOUNDARY:
                             sj = slot[pid[j]]
                             if sj >= 0:
-                                nbx = normal[sj, 0]
-                                nby = normal[sj, 1]
-                                nbz = normal[sj, 2]
-                        tx, ty, tz, td, tdd, tsx, tsy, tsz = P.fluid_pair(
-                            dx, dy, dz, r2, vxi - vx[j], vyi - vy[j], vzi - vz[j], mass[j], rhoi,
-                            rho[j], pri, pr2[j], kind[j] == FLUID, nbx, nby, nbz, C)
+                                wx, wy, wz = P.wall_riemann_pair(
+                                    dx, dy, dz, r2, vxi - vx[j], vyi - vy[j], vzi - vz[j],
+                                    mass[j], rhoi, rho[j], normal[sj, 0], normal[sj, 1],
+                                    normal[sj, 2], C)
+                                tx += wx
+                                ty += wy
+                                tz += wz
                         sax += tx
                         say += ty
                         saz += tz

@@ -58,8 +58,10 @@ variant ``study-dbc``; figures in solvers/sph/README.md):
                        wall-pressure RMS lower on 5 of 6 signals, raw/2 ms peaks 1.02-1.18 (1.23-1.47
                        without), the wall force's peak 1.27 -> 0.95 rho g H^2 (Lobovsky); but the
                        plateaus after the impact drop by 4-10 % of their values (Lobovsky P1 +8 ->
-                       +12 %, P3 -4 -> 0 %, P4 -24 -> -28 %; Buchner P1 -19 -> -29 %), so it is not
-                       yet the default.
+                       +12 %, P3 -4 -> 0 %, P4 -24 -> -28 %; Buchner P1 -19 -> -29 %). At dx
+                       0.025 m (SPHERIC, 0-0.75 s) it helps less: P1's first peak 59.7 -> 42.9 kPa,
+                       P1-P4 RMS 51/36/57/104 -> 38/42/56/92 % of the peaks, water heights equal
+                       (RMS 1.3-2.3 cm). Not the default for both reasons.
 ``boundary_rho_floor`` (default True) is part of the boundary method rather than of the study's
 equations: boundary densities are not allowed below rho0, as in DualSPHysics' dynamic boundaries,
 because a wall the water leaves would otherwise suck fluid particles in with negative pressure.

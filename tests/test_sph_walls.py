@@ -125,13 +125,19 @@ def test_mdbc_refuses_a_particle_file_without_wall_geometry(tmp_path):
     path = write_particle_file(tmp_path / "old.nc", plain, at)
     with pytest.raises(ValueError, match="needs the wall geometry.*rebuild the particle file"):
         Simulation.from_particle_file(path, SPHParams(boundary="mdbc"))
-    # the same file runs the study's dynamic boundary
+    # the same file runs the study's dynamic boundary, but not with the wall Riemann term
     Simulation.from_particle_file(path, SPHParams(boundary="dbc"))
+    with pytest.raises(ValueError, match="riemann-limiter needs the wall normal.*rebuild the "
+                                         "particle file"):
+        Simulation.from_particle_file(path, SPHParams(boundary="dbc", riemann_limiter=3.0))
     # a file with the geometry round-trips it
     path = write_particle_file(tmp_path / "new.nc", a, at)
     arrays, _ = read_particle_file(path)
     t = WallTable.from_arrays(arrays, arrays["kind"])
     b = a["kind"] == 1
+    # unit normals out of the solid, along the wall vector
+    assert np.allclose(np.linalg.norm(t.normal, axis=1), 1.0)
+    assert np.allclose(t.normal, t.wall / np.linalg.norm(t.wall, axis=1)[:, None])
     assert np.array_equal(t.wall[:, 2], a["wall_z"][b]) and np.array_equal(t.body, a["building_id"][b])
     sim = Simulation(ParticleState.from_arrays(arrays), at, SPHParams(boundary="mdbc"), walls=t)
     assert sim.halo_extra == pytest.approx(2 * t.max_offset_xy())

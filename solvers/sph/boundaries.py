@@ -70,11 +70,18 @@ class WallTable:
         n = int(self.pid.max()) + 1 if self.pid.size else 0
         self.slot = np.full(n, -1, np.int32)
         self.slot[self.pid] = np.arange(self.pid.size, dtype=np.int32)
-        # unit normal of the wall out of the solid (the direction of ``wall``; a boundary particle
-        # lies at least dx/2 inside, so |wall| > 0)
-        length = np.sqrt((self.wall ** 2).sum(axis=1))
-        self.normal = np.divide(self.wall, length[:, None], out=np.zeros_like(self.wall),
-                                where=length[:, None] > 0)
+        self._normal = None
+
+    @property
+    def normal(self) -> np.ndarray:
+        """[nb, 3] unit normal of the wall out of the solid (the direction of ``wall``; a boundary
+        particle lies at least dx/2 inside, so |wall| > 0), made on first use: only the wall
+        Riemann term reads it, and 24 bytes per boundary particle are not spent without it."""
+        if self._normal is None:
+            length = np.sqrt((self.wall ** 2).sum(axis=1))
+            self._normal = np.divide(self.wall, length[:, None], out=np.zeros_like(self.wall),
+                                     where=length[:, None] > 0)
+        return self._normal
 
     @classmethod
     def from_arrays(cls, arrays: dict, kind, pid=None) -> "WallTable | None":

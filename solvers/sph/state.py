@@ -120,7 +120,7 @@ class Workspace:
     arrays: dict = field(default_factory=dict)
 
     NAMES_F8 = ("x0", "y0", "z0", "vx0", "vy0", "vz0", "rho0", "ax", "ay", "az", "drho",
-                "xsx", "xsy", "xsz", "pr2", "buf", "nbx", "nby", "nbz")
+                "xsx", "xsy", "xsz", "pr2", "buf")
 
     def ensure(self, n: int) -> None:
         if n == self.n and self.arrays:

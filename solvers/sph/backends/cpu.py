@@ -67,6 +67,8 @@ class CPUBackend:
         self.grid = None            # (ncx, ncy, ncz) of the last sort
         self.origin = None          # its origin (m)
         self.inv_cell = None        # its 1 / cell size (m-1)
+        self._normals = None        # wall normals in the state's order (wall Riemann term only)
+        self._normals_sorted = False
 
     # ------------------------------------------------------------------ host arrays
     def from_host(self, state) -> None:
@@ -95,6 +97,7 @@ class CPUBackend:
         K.counting_sort(ws.cell, s.kind, ncells, ws.perm, self.cell_start, self.fluid_before)
         K.mark_fluid_neighbourhood(self.fluid_before, ncx, ncy, ncz, self.reach, self.near_fluid)
         ws.arrays["buf"] = s.permute(ws.perm, ws.buf)
+        self._normals_sorted = False
         # same positions, now in cell order: recomputing is cheaper than a second gather buffer
         K.cell_indices(s.x, s.y, s.z, origin[0], origin[1], origin[2], inv_cell, ncx, ncy, ncz,
                        ws.cell)
@@ -125,13 +128,22 @@ class CPUBackend:
                 self.mdbc_extrapolation, self.rho_floor_b)
         return 0
 
+    def _wall_normals(self, s, walls):
+        """The wall normals in the state's order for the wall Riemann term: gathered once per sort
+        (the order changes only there), in arrays that exist only while the term is on."""
+        if self.consts.riemann == 0.0 or walls is None:
+            return NO_NORMAL, NO_NORMAL, NO_NORMAL
+        if self._normals is None or self._normals[0].shape[0] != s.n:
+            self._normals = tuple(np.empty(s.n) for _ in range(3))
+            self._normals_sorted = False
+        if not self._normals_sorted:
+            K.gather_wall_normals(s.kind, s.pid, walls.slot, walls.normal, *self._normals)
+            self._normals_sorted = True
+        return self._normals
+
     def rates(self, state, walls=None) -> None:
         s, ws = state, self.ws
-        if self.consts.riemann != 0.0 and walls is not None:
-            nb = (ws.nbx, ws.nby, ws.nbz)
-            K.gather_wall_normals(s.kind, s.pid, walls.slot, walls.normal, *nb)
-        else:
-            nb = (NO_NORMAL, NO_NORMAL, NO_NORMAL)
+        nb = self._wall_normals(s, walls)
         K.tait_pr2(s.rho, self.rho0, self.b_coef, self.gamma, ws.pr2)
         ncx, ncy, ncz = self.grid
         # dynamic chunks of 8 blocks (512 particles): a thread that the OS preempts, or that got
@@ -196,9 +208,11 @@ class CPUBackend:
 
     def keep(self, state, mask) -> None:
         state.keep(mask)
+        self._normals_sorted = False
 
     def append(self, state, new) -> None:
         state.append(new)
+        self._normals_sorted = False
 
     def pressure(self, state) -> np.ndarray:
         return K.tait_pressure(state.rho, self.rho0, self.b_coef, self.gamma)

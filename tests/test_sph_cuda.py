@@ -267,7 +267,55 @@ def test_kernels_compile_for_a_device():
     r = subprocess.run([sys.executable, "-m", "solvers.sph.backends.cuda", "9.0"], env=env,
                        capture_output=True, text=True, timeout=900, cwd=ROOT)
     assert r.returncode == 0, r.stderr[-3000:]
-    assert "compiled 50 kernels for sm_90" in r.stdout
+    assert "compiled 54 kernels for sm_90" in r.stdout
+
+
+def test_rows_in_bands_is_the_host_selection():
+    """The device's selection of the particles near the open boundaries' zones (flag, scan,
+    compaction) gives the host's indices, halo copies left out, including an unbounded band."""
+    from solvers.sph.state import rows_in_bands
+
+    rng = np.random.default_rng(7)
+    s = _random_state(rng, 700)
+    bands = np.array([[0.05, 0.0, 1.0, 0.0, 0.0, 1.0, -0.04, 0.02, -np.inf, np.inf],
+                      [0.25, 0.1, -0.6, 0.8, 0.8, 0.6, -0.03, np.inf, -0.05, 0.05]])
+    _, gpu = _backends()
+    gpu.from_host(s)
+    want = rows_in_bands(s, bands)
+    brute = [i for i in range(s.n) if s.halo[i] == 0 and any(
+        b[6] <= (s.x[i] - b[0]) * b[2] + (s.y[i] - b[1]) * b[3] <= b[7]
+        and b[8] <= (s.x[i] - b[0]) * b[4] + (s.y[i] - b[1]) * b[5] <= b[9] for b in bands)]
+    assert 50 < want.size < 600 and want.tolist() == brute
+    assert gpu.rows_in_bands(s, bands).tolist() == brute
+    assert gpu.rows_in_bands(s, bands[:0]).size == 0
+
+
+def test_open_boundaries_match_cpu():
+    """A 2D flume (150 particles) fed at 0.6 m/s through an inflow buffer and drained through an
+    outflow one: 50 steps on the device, in which whole layers enter and leave, give the CPU's
+    particles (ids, positions to 1e-9 m), the same counts entered and left, and the mass balance."""
+    from solvers.sph.open_boundaries import OpenBoundaries
+
+    arrays, attrs = cases.flume_2d(length=0.48, depth=0.09, dx=0.03)
+    arrays["vx"] = np.where(arrays["kind"] == 0, 0.6, 0.0)
+    spec = cases.flume_open_boundaries(attrs, {"type": "steady", "level": 0.09, "velocity": 0.6})
+    sims = [Simulation.from_arrays(arrays, attrs, SPHParams(backend=b),
+                                   open_boundaries=OpenBoundaries(spec)) for b in ("cpu", "cuda")]
+    sims[0].use_threads(1)
+    for _ in range(50):
+        for sim in sims:
+            sim.step()
+    cpu, gpu = sims
+    assert cpu.open.entered == gpu.open.entered > 0 and cpu.open.left == gpu.open.left > 0
+    assert gpu.open_totals["mass_balance_error"] < 1e-12
+    gpu.sync_host()
+    a, b = cpu.state, gpu.state
+    oa, ob = np.argsort(a.pid), np.argsort(b.pid)
+    assert np.array_equal(a.pid[oa], b.pid[ob]) and np.array_equal(a.kind[oa], b.kind[ob])
+    for k in ("x", "z", "vx", "rho"):
+        scale = 1.0 if k in ("x", "z", "vx") else 1000.0
+        err = np.abs(getattr(a, k)[oa] - getattr(b, k)[ob]).max() / scale
+        assert err < 1e-9, f"{k} differs by {err:.3g} (relative to {scale}) after 50 steps"
 
 
 def test_mpi_rows_are_the_host_format():

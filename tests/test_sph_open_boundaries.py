@@ -215,9 +215,6 @@ def test_specification_errors():
         Simulation.from_arrays(arrays, attrs, SPHParams(), open_boundaries=OpenBoundaries(bad))
     with pytest.raises(OpenBoundaryError, match="unknown keys"):
         OpenBoundaries({"inlet": []})
-    with pytest.raises(ValueError, match="cpu backend"):
-        Simulation.from_arrays(arrays, attrs, SPHParams(backend="cuda"),
-                               open_boundaries=OpenBoundaries(spec))
 
 
 # ------------------------------------------------------------------------------- command line

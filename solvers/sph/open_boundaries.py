@@ -40,6 +40,13 @@ the particles to create and their ids, and rank 0 creates them; the next step's 
 them to their owners. The outflow's column averages are global (two allreduces per outflow zone
 and step: the sums and the water level).
 Checkpoints carry the lattice, the counters and the specification.
+
+Where the state lives: a step touches only the particles near the zones (inside
+:meth:`OpenBoundaries.bands`, a margin of 2 dx + 2h around every buffer and, for an outflow, all of
+the domain past the band of fluid in front of its line). The backend finds them
+(``rows_in_bands``), their rows are copied to the host, advanced there, and written back, with a
+keep for the particles that go and an append for the new ones: on a GPU only those rows cross the
+bus, not the state.
 """
 
 from __future__ import annotations
@@ -49,15 +56,38 @@ import logging
 import math
 from pathlib import Path
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from .physics import BOUNDARY, FLUID, INLET, OUTLET
+from .state import PRIMARY, ParticleState, pack_rows, unpack_rows
 
 log = logging.getLogger("solvers.sph")
 DEFAULT_LAYERS = 4
 MASS_TOLERANCE = 1e-9
 FORCINGS = ("steady", "solitary", "timeseries")
 SPEC_FIX = "see solvers/sph/open_boundaries.py for the specification's layout"
+
+
+@dataclass
+class _Rows(ParticleState):
+    """Host copy of the rows of the state a step works on; ``row``: each one's index in the state
+    (-1: created by this step). Keep and append carry it along."""
+
+    row: np.ndarray = None
+
+    def keep(self, mask: np.ndarray) -> None:
+        ParticleState.keep(self, mask)
+        self.row = self.row[mask]
+
+    def append(self, new: dict) -> None:
+        ParticleState.append(self, new)
+        self.row = np.concatenate([self.row, np.full(np.size(new["x"]), -1, np.int64)])
+
+
+# the fields a step changes on the particles it keeps (mass, z, pid and halo stay)
+WRITTEN_FIELDS = ("x", "y", "vx", "vy", "vz", "rho", "kind")
 
 
 class OpenBoundaryError(ValueError):
@@ -327,9 +357,10 @@ class OpenBoundaries:
             z.n_wet = self._wet_levels(z, eta)
             for k in range(1, z.layers + 1):
                 new.append(self._nodes(z, np.arange(z.ncol), k, 0, z.n_wet))
-        self._append(sim, new)
-        self._impose_inflow(sim, sim.t)
-        self._outflow_state(sim, move_dt=0.0)
+        self._append(sim, s, new)
+        self._impose_inflow(s, sim.t)
+        self._outflow_state(sim, s, move_dt=0.0)
+        sim.backend.from_host(s)  # the fluid sum below runs where the state lives
         fl = np.asarray(sim.backend.fluid_sums(s)[2])
         self.mass_initial = float(sim.domain.allreduce([float(fl)], "sum")[0])
         self.ready = True
@@ -412,9 +443,9 @@ class OpenBoundaries:
         return {"x": x, "y": y if z.dim == 3 else np.zeros(c.size), "z": z.bed[c] + (m + 0.5) * z.dx,
                 "col": c, "zone": z}
 
-    def _append(self, sim, groups) -> None:
-        """Create the buffer particles of ``groups`` (rank 0 appends them; every rank advances the id
-        counter alike). Density and velocity are imposed right after."""
+    def _append(self, sim, s, groups) -> None:
+        """Create the buffer particles of ``groups`` in ``s`` (rank 0 appends them; every rank
+        advances the id counter alike). Density and velocity are imposed right after."""
         n = sum(g["x"].size for g in groups)
         if n == 0:
             return
@@ -433,7 +464,7 @@ class OpenBoundaries:
                               else np.full(g["x"].size, np.inf) for g in groups])
         rho = self._hydrostatic(eta, zz) if np.all(np.isfinite(eta)) else np.full(n, rho0)
         zero = np.zeros(n)
-        sim.state.append({"x": x, "y": y, "z": zz, "vx": zero, "vy": zero.copy(), "vz": zero.copy(),
+        s.append({"x": x, "y": y, "z": zz, "vx": zero, "vy": zero.copy(), "vz": zero.copy(),
                           "rho": rho, "mass": rho * vol, "kind": np.full(n, INLET, np.int8),
                           "pid": pid, "halo": np.zeros(n, np.int8)})
 
@@ -444,9 +475,8 @@ class OpenBoundaries:
         return rho0 * (1.0 + p / b) ** (1.0 / gamma)
 
     # ------------------------------------------------------------------ per step
-    def _impose_inflow(self, sim, t) -> None:
-        """Velocity and density of every own inflow buffer particle at time ``t``."""
-        s = sim.state
+    def _impose_inflow(self, s, t) -> None:
+        """Velocity and density of every own inflow buffer particle of ``s`` at time ``t``."""
         speed = 0.0
         for z in self.inflows:
             eta, u = z.forcing(t, z.l_cols, z.bed)
@@ -475,11 +505,49 @@ class OpenBoundaries:
             inz &= (lp >= -0.5 * z.dl) & (lp < z.length + 0.5 * z.dl)
         return idx[inz]
 
+    def bands(self, sim) -> np.ndarray:
+        """The regions a step works in, as rows of :func:`solvers.sph.state.rows_in_bands`: per
+        inflow the buffer and a margin (``-(depth + dx) <= s <= dx/2``), per outflow everything past
+        the fluid band in front of its line (``s >= -2h``), each widened by 2 dx + 2h (a superset:
+        the step tests its own conditions on the rows it gets)."""
+        margin = 2.0 * sim.dx + 2.0 * sim.h
+        rows = []
+        zones = [(z, True) for z in self.inflows] + [(z, False) for z in self.outflows]
+        for z, inflow in zones:
+            if inflow:
+                s_lo, s_hi = -(z.depth + z.dx) - margin, 0.5 * z.dx + margin
+            else:
+                s_lo, s_hi = -2.0 * sim.h - margin, np.inf
+            l_lo, l_hi = ((-np.inf, np.inf) if z.dim == 2
+                          else (-z.dl - margin, z.length + z.dl + margin))
+            rows.append([z.p0[0], z.p0[1], z.normal[0], z.normal[1], z.tangent[0], z.tangent[1],
+                         s_lo, s_hi, l_lo, l_hi])
+        return np.asarray(rows, np.float64).reshape(-1, 10)
+
     def step(self, sim, t0: float, dt: float) -> None:
         """Advance the buffers over the step ``t0 -> t0 + dt`` that the fluid has just taken
-        (host arrays; collective)."""
-        s = sim.state
-        sim.backend.to_host(s)
+        (collective). The rows inside :meth:`bands` are copied to the host, advanced there and
+        written back; the particles that go are dropped and the new ones appended where the state
+        lives (the backend's keep and append), in the order a whole-state update gives."""
+        s, be = sim.state, sim.backend
+        idx = np.asarray(be.rows_in_bands(s, self.bands(sim)), np.int64)
+        fields = tuple(PRIMARY)
+        rows = _Rows(**unpack_rows(be.pack_rows(s, idx, fields), fields), row=idx.copy())
+        self._advance(sim, rows, t0, dt)
+        old = rows.row >= 0
+        if old.any():
+            be.unpack_rows(s, rows.row[old], WRITTEN_FIELDS,
+                           pack_rows(rows, np.flatnonzero(old), WRITTEN_FIELDS))
+        keep = np.ones(s.n, bool)
+        keep[idx] = False
+        keep[rows.row[old]] = True
+        if not keep.all():
+            be.keep(s, keep)
+        if not old.all():
+            be.append(s, {k: getattr(rows, k)[~old] for k in PRIMARY})
+
+    def _advance(self, sim, s, t0: float, dt: float) -> None:
+        """The step of :meth:`step` on the rows ``s`` (a :class:`_Rows`)."""
         t1 = t0 + dt
         remove = np.zeros(s.n, bool)
         new = []
@@ -538,22 +606,20 @@ class OpenBoundaries:
                         new.append(self._nodes(z, keep_cols, kk, wet_old, z.n_wet))
         if remove.any():
             s.keep(~remove)
-        self._append(sim, new)
-        self._impose_inflow(sim, t1)
-        self._outflow_state(sim, move_dt=dt)
-        sim.backend.from_host(s)
+        self._append(sim, s, new)
+        self._impose_inflow(s, t1)
+        self._outflow_state(sim, s, move_dt=dt)
 
     def _leave(self, s, idx, remove) -> None:
         self.left += int(idx.size)
         self.left_mass += float(s.mass[idx].sum())
         remove[idx] = True
 
-    def _outflow_state(self, sim, move_dt: float) -> None:
+    def _outflow_state(self, sim, s, move_dt: float) -> None:
         """Fluid past an outflow line becomes outflow particles; the outflow particles take the
         column means of the fluid in front of the line and move on; those past the buffer go."""
         if not self.outflows:
             return
-        s = sim.state
         h = self.sim_consts[4]
         remove = np.zeros(s.n, bool)
         for z in self.outflows:
@@ -653,7 +719,8 @@ class OpenBoundaries:
             z.n_wet = np.asarray(d[f"ob_nwet_{i}"], np.int64).copy()
             z.eta_now, _ = z.forcing(sim.t, z.l_cols, z.bed)
         self._restored = None
-        self._impose_inflow(sim, sim.t)
+        self._impose_inflow(sim.state, sim.t)
+        sim.backend.from_host(sim.state)  # the host state was current: the checkpoint's
 
     def summary(self) -> dict:
         return {"inflow": [dict(z.to_dict(), bed=z.bed.tolist() if z.ncol < 50 else

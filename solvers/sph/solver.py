@@ -138,10 +138,6 @@ class Simulation:
         self.open = open_boundaries
         self.open_totals = {}
         if self.open is not None:
-            if p.backend != "cpu":
-                raise ValueError(f"{source}: open boundaries run on the cpu backend (their buffers are "
-                                 f"updated on the host every step) -- fix: --backend cpu, or a closed "
-                                 f"domain on --backend {p.backend}")
             self.open.setup(self, fresh=getattr(self.open, "_restored", None) is None)
         self.backend.from_host(self.state)
 

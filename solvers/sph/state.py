@@ -112,6 +112,20 @@ def unpack_rows(buf: np.ndarray, fields) -> dict:
     return out
 
 
+def rows_in_bands(state, bands: np.ndarray) -> np.ndarray:
+    """Indices (ascending) of the own particles (``halo == 0``) inside any band of ``bands``: rows
+    ``(p0x, p0y, nx, ny, tx, ty, s_lo, s_hi, l_lo, l_hi)`` (m; unit normal n and tangent t in the
+    horizontal plane), a particle being inside when ``s = (p - p0) . n`` lies in ``[s_lo, s_hi]`` and
+    ``l = (p - p0) . t`` in ``[l_lo, l_hi]``. The host form of the backends' ``rows_in_bands`` (the
+    open boundaries' zones, :meth:`solvers.sph.open_boundaries.OpenBoundaries.bands`)."""
+    inside = np.zeros(state.n, bool)
+    for p0x, p0y, nx, ny, tx, ty, s_lo, s_hi, l_lo, l_hi in np.asarray(bands, np.float64):
+        ox, oy = state.x - p0x, state.y - p0y
+        sp, lp = ox * nx + oy * ny, ox * tx + oy * ty
+        inside |= (sp >= s_lo) & (sp <= s_hi) & (lp >= l_lo) & (lp <= l_hi)
+    return np.flatnonzero(inside & (state.halo == 0)).astype(np.int64)
+
+
 @dataclass
 class Workspace:
     """Scratch arrays of the step; grown (never shrunk below need) as the particle count changes."""

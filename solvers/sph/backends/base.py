@@ -79,6 +79,10 @@ class Backend(Protocol):
     def unpack_rows(self, state, idx: np.ndarray, fields, rows: np.ndarray) -> None:
         """Write rows of :meth:`pack_rows`' format into the particles at ``idx``."""
 
+    def rows_in_bands(self, state, bands: np.ndarray) -> np.ndarray:
+        """Host indices (ascending) of the own particles inside any band (the rows of
+        :func:`solvers.sph.state.rows_in_bands`); only those indices cross to the host."""
+
     def fetch(self, state, fields) -> None:
         """Make the host arrays of ``fields`` current (the others may stay stale)."""
 

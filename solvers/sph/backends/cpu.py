@@ -15,7 +15,7 @@ import numpy as np
 from .. import boundaries as B
 from .. import kernels as K
 from ..params import BOUNDARY_METHODS
-from ..state import Workspace, pack_rows, unpack_rows
+from ..state import Workspace, pack_rows, rows_in_bands, unpack_rows
 
 PARALLEL_CHUNK = 8  # blocks of 64 particles per dynamic chunk of the rate loop
 NO_NORMAL = np.zeros(1)  # the wall normals' place when the wall Riemann term is off
@@ -202,6 +202,9 @@ class CPUBackend:
     def unpack_rows(self, state, idx, fields, rows) -> None:
         for k, col in unpack_rows(rows, fields).items():
             getattr(state, k)[idx] = col
+
+    def rows_in_bands(self, state, bands) -> np.ndarray:
+        return rows_in_bands(state, bands)
 
     def fetch(self, state, fields) -> None:
         return None

@@ -22,7 +22,10 @@ second evaluation and after the wall densities moves only the halo rows, gathere
 the device (:meth:`CUDABackend.pack_rows`, :meth:`CUDABackend.unpack_rows`); migration and the new
 halo copies at the start of a step download the fields the decomposition decides by (x, y, kind,
 halo: 18 of the 74 bytes of a particle) and the rows that leave, and keep and append on the device
-(:meth:`CUDABackend.fetch`, :meth:`CUDABackend.keep`, :meth:`CUDABackend.append`).
+(:meth:`CUDABackend.fetch`, :meth:`CUDABackend.keep`, :meth:`CUDABackend.append`). The open
+boundaries work the same way: the particles near their zones are found and compacted on the device
+(:meth:`CUDABackend.rows_in_bands`), only their rows cross to the host and back, and removal and
+creation are a keep and an append on the device.
 
 ``precision``: ``double`` (float64 state) or ``single`` (float32 state, positions included, and
 float32 constants; numba types Python float literals as float64, so the pair arithmetic is mixed and
@@ -230,6 +233,33 @@ if cuda is not None:
         k = cuda.grid(1)
         if k < idx.shape[0]:
             dst[idx[k]] = vals[k]
+
+    @cuda.jit
+    def _k_in_bands(x, y, halo, bands, flag):
+        """flag[i] = 1 for an own particle inside any band (rows of
+        :func:`solvers.sph.state.rows_in_bands`), else 0."""
+        i = cuda.grid(1)
+        if i < x.shape[0]:
+            f = 0
+            if halo[i] == 0:
+                for b in range(bands.shape[0]):
+                    ox = x[i] - bands[b, 0]
+                    oy = y[i] - bands[b, 1]
+                    sp = ox * bands[b, 2] + oy * bands[b, 3]
+                    lp = ox * bands[b, 4] + oy * bands[b, 5]
+                    if bands[b, 6] <= sp <= bands[b, 7] and bands[b, 8] <= lp <= bands[b, 9]:
+                        f = 1
+            flag[i] = f
+
+    @cuda.jit
+    def _k_compact(scan, out):
+        """out[scan[i] - 1] = i where the inclusive scan of 0/1 flags steps up at i (the flagged
+        indices, ascending)."""
+        i = cuda.grid(1)
+        if i < scan.shape[0]:
+            prev = scan[i - 1] if i > 0 else 0
+            if scan[i] != prev:
+                out[scan[i] - 1] = i
 
     # ------------------------------------------------------------------ the cell sort
     @cuda.jit
@@ -919,6 +949,22 @@ class CUDABackend:
                 out[:, j] = v.astype(np.int64).view(np.float64) if k == "pid" else v
         return out
 
+    def rows_in_bands(self, state, bands) -> np.ndarray:
+        """Flagged on the device, compacted there (a scan): only the indices cross to the host."""
+        n = self.n
+        if n == 0:
+            return np.zeros(0, np.int64)
+        flag = cuda.device_array(n, np.int32)
+        _k_in_bands[_blocks(n), TPB](self.d["x"], self.d["y"], self.d["halo"],
+                                     cuda.to_device(np.ascontiguousarray(bands, np.float64)), flag)
+        self._inclusive_scan(flag, n)
+        m = int(flag[n - 1:n].copy_to_host()[0])
+        if m == 0:
+            return np.zeros(0, np.int64)
+        out = cuda.device_array(m, np.int64)
+        _k_compact[_blocks(n), TPB](flag, out)
+        return out.copy_to_host()
+
     def unpack_rows(self, state, idx, fields, rows) -> None:
         m = int(np.size(idx))
         if m == 0:
@@ -962,6 +1008,8 @@ def kernel_signatures(precision: str = "double") -> dict:
         "_k_put_col": (F, I8, np.zeros((2, 2)), 1),
         "_k_take": (I8, I8, I8),
         "_k_put": (I8, I8, I8),
+        "_k_in_bands": (F, F, I1, np.zeros((2, 10)), I4),
+        "_k_compact": (I4, I8),
         "_k_cell_count": (F, F, F, r, r, r, r) + cells + (I1, I4, I4, I4),
         "_k_cell_index": (F, F, F, r, r, r, r) + cells + (I4,),
         "_k_scan_chunks": (I4, 1, I4),

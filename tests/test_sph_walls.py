@@ -141,3 +141,38 @@ def test_mdbc_refuses_a_particle_file_without_wall_geometry(tmp_path):
     assert np.array_equal(t.wall[:, 2], a["wall_z"][b]) and np.array_equal(t.body, a["building_id"][b])
     sim = Simulation(ParticleState.from_arrays(arrays), at, SPHParams(boundary="mdbc"), walls=t)
     assert sim.halo_extra == pytest.approx(2 * t.max_offset_xy())
+
+
+def test_mdbc_skips_only_the_boundary_particles_no_fluid_can_reach():
+    """mDBC leaves a boundary particle with no fluid within (2 + skin/2) h at rho0 without making
+    its ghost's sums (the floor's third layer under a 2D tank of water, the walls above it) and
+    extrapolates the others: the fluid's rates do not depend on the skipped particles' densities
+    (set to 1500 kg/m3 they change no rate by a bit), and no particle within 2h of the fluid is
+    skipped. The margin covers the half-step motion (below skin h / 2), so the skip holds for both
+    evaluations of a step."""
+    arrays, attrs = cases.tank_case(2, ((0, 0, 0), (0.4, 0, 0.3)), ((0, 0, 0), (0.4, 0, 0.2)), 0.01)
+    sim = Simulation.from_arrays(arrays, attrs, SPHParams())
+    sim.use_threads(1)
+    sim._sort()
+    sim._set_boundary()
+    s = sim.state
+    fl, bd = np.flatnonzero(s.kind == 0), np.flatnonzero(s.kind == 1)
+    dist = np.sqrt((s.x[bd, None] - s.x[None, fl]) ** 2 + (s.z[bd, None] - s.z[None, fl]) ** 2).min(1)
+    skipped = bd[dist >= (2.0 + 0.5 * sim.params.skin) * sim.h]
+    within = bd[dist < 2.0 * sim.h]
+    assert skipped.size > 100 and within.size > 100
+    assert np.all(s.rho[skipped] == sim.rho0)
+    floor = within[s.z[within] < 0]
+    assert floor.size > 50 and np.all(s.rho[floor] > sim.rho0)  # hydrostatic, extrapolated
+
+    def fluid_rates():
+        sim.backend.rates(s, sim.walls)
+        ws = sim.backend.ws
+        return [getattr(ws, k)[fl].copy() for k in ("ax", "az", "drho", "xsx", "xsz")]
+
+    before = fluid_rates()
+    s.rho[skipped] = 1500.0
+    for a, b in zip(before, fluid_rates()):
+        assert np.array_equal(a, b)
+    s.rho[within[:5]] = 1500.0  # and the test sees a change where one matters
+    assert not all(np.array_equal(a, b) for a, b in zip(before, fluid_rates()))

@@ -19,8 +19,9 @@
           the hydrostatic gradient, ``p_b = p(rho_g) + rho0 g . (x_b - x_g)`` (``hydrostatic``,
           DualSPHysics' mDBC2 and Adami et al. 2012). A ghost that few fluid particles reach
           (kernel sum ``sum V W < 0.1``, spray) or whose matrix is near singular takes the
-          Shepard value ``sum m W / sum V W``, not below rho0; a ghost with no fluid within 2h
-          gives rho0. Boundary velocities stay zero; the boundary density is set once per step
+          Shepard value ``sum m W / sum V W``, not below rho0; a ghost with no fluid within 2h,
+          or a boundary particle with none within (2 + skin/2) h of itself (whose density no fluid
+          particle can read before the next update), gives rho0. Boundary velocities stay zero; the boundary density is set once per step
           (at t^n, as DualSPHysics does by default) and is not integrated.
 
 ``adami`` the generalised wall boundary condition of Adami, Hu & Adams (2012, J. Comput. Phys. 231,
@@ -129,6 +130,39 @@ def mdbc_target(i, x, y, z, rho, mass, kind, pid, slot, wall, cell_start, fluid_
     if wx == 0.0 and wy == 0.0 and wz == 0.0:
         return False, 0.0, 0
     inv_h = C.inv_h
+    # A boundary particle no fluid particle can see (the inner layers of dry or deep ground): its
+    # density enters no rate before the next update, so the ghost's sums are not worth making
+    # (about half of a city's boundary particles with a ghost in the water); rho0, as for a ghost
+    # with no fluid near it. "Can see": a fluid particle within (2 + skin / 2) h now
+    # (C.seen2), since the half-step motion stays below skin h / 2 (checked by the step) and the
+    # cells scanned cover 2h + skin h. Written out here, not called: the CUDA simulator runs this
+    # function as Python and could not pass its arrays to a compiled helper.
+    xi = x[i]
+    yi = y[i]
+    zi = z[i]
+    ix = min(max(int(math.floor((xi - ox) * inv_cs)), 0), ncx - 1)
+    iy = min(max(int(math.floor((yi - oy) * inv_cs)), 0), ncy - 1)
+    iz = min(max(int(math.floor((zi - oz) * inv_cs)), 0), ncz - 1)
+    seen = near_fluid[(iz * ncy + iy) * ncx + ix] != 0
+    if seen:
+        seen = False
+        x_lo = max(ix - reach, 0)
+        x_hi = min(ix + reach, ncx - 1)
+        for kz in range(max(iz - reach, 0), min(iz + reach, ncz - 1) + 1):
+            for ky in range(max(iy - reach, 0), min(iy + reach, ncy - 1) + 1):
+                base = (kz * ncy + ky) * ncx
+                if seen or fluid_before[base + x_hi + 1] == fluid_before[base + x_lo]:
+                    continue
+                for j in range(cell_start[base + x_lo], cell_start[base + x_hi + 1]):
+                    if kind[j] == FLUID:
+                        ex = (xi - x[j]) * inv_h
+                        ey = (yi - y[j]) * inv_h
+                        ez = (zi - z[j]) * inv_h
+                        if ex * ex + ey * ey + ez * ez < C.seen2:
+                            seen = True
+                            break
+    if not seen:
+        return True, max(C.rho0, rho_min), 0
     nd = 3 if is2d else 4
     gx = x[i] + 2.0 * wx
     gy = y[i] + 2.0 * wy

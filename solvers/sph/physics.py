@@ -305,6 +305,9 @@ class RateConstants(NamedTuple):
     dbc: float          # 1: boundary particles integrate continuity (dbc); 0: their density is set
     riemann: float      # limiter of the Riemann dissipation (Zhang et al. 2017; 0: off)
     c0: float           # reference speed of sound (m s-1)
+    seen2: float = 6.25  # (2 + skin / 2)^2: a boundary particle with no fluid within sqrt(seen2) h
+    #                      sees none within 2h before the next boundary update (half-step motion
+    #                      below skin h / 2); mDBC skips its ghost (boundaries.mdbc_target)
 
 
 @njit(inline="always")
@@ -346,11 +349,12 @@ def gauss_solve(A, n):
 def rate_constants(h: float, dim: int, c0: float, rho0: float, gravity, nu: float, xsph_eps: float,
                    alpha: float, dd_mode: int, delta: float, gamma: float,
                    dbc: bool = True, wall_viscosity: float = 1.0,
-                   riemann: float = 0.0) -> RateConstants:
+                   riemann: float = 0.0, skin: float = 1.0) -> RateConstants:
     """The record of :class:`RateConstants` for one run (``dd_mode``: 0 none, 1 Molteni, 2 Fourtakas;
     ``dbc``: boundary densities from continuity, False when a wall treatment sets them;
     ``wall_viscosity``: the factor on alpha for fluid-boundary pairs, DualSPHysics' ViscoBoundFactor;
-    ``riemann``: the limiter of :func:`riemann_pi`, 0 off)."""
+    ``riemann``: the limiter of :func:`riemann_pi`, 0 off; ``skin``: the run's cell skin
+    (fraction of h; without it the largest allowed, 1, the widest margin))."""
     sigma = kernel_sigma(h, dim)
     gx, gy, gz = (float(v) for v in gravity)
     g = math.sqrt(gx * gx + gy * gy + gz * gz)
@@ -361,4 +365,5 @@ def rate_constants(h: float, dim: int, c0: float, rho0: float, gravity, nu: floa
         dd_c=2.0 * delta * h * c0 if dd_mode != 0 else 0.0,
         dd_hyd=rho0 * g / (c0 * c0) if dd_mode == 2 else 0.0,
         rho0=rho0, inv_rho0=1.0 / rho0, b_coef=c0 * c0 * rho0 / gamma, gamma=gamma,
-        gx=gx, gy=gy, gz=gz, dbc=1.0 if dbc else 0.0, riemann=float(riemann), c0=float(c0))
+        gx=gx, gy=gy, gz=gz, dbc=1.0 if dbc else 0.0, riemann=float(riemann), c0=float(c0),
+        seen2=(2.0 + 0.5 * float(skin)) ** 2)

@@ -99,7 +99,7 @@ class Simulation:
                                        p.xsph_eps, p.alpha, self.dd_mode, p.delta, p.gamma,
                                        dbc=self.boundary_mode == BOUNDARY_METHODS["dbc"],
                                        wall_viscosity=p.wall_viscosity,
-                                       riemann=p.riemann_limiter)
+                                       riemann=p.riemann_limiter, skin=p.skin)
         self.backend = make_backend(
             p.backend, consts=self.consts, rho0=self.rho0, b_coef=self.b_coef, gamma=p.gamma,
             reach=p.reach, boundary_mode=self.boundary_mode,

@@ -115,6 +115,15 @@ class WallTable:
 
 
 @njit(inline="always")
+def cell_xyz(px, py, pz, ox, oy, oz, inv_cs, ncx, ncy, ncz):
+    """Cell indices (ix, iy, iz) of the point (px, py, pz) in the sort's grid, clamped to it
+    (scalars only, so the CUDA simulator's Python kernels can call it too)."""
+    return (min(max(int(math.floor((px - ox) * inv_cs)), 0), ncx - 1),
+            min(max(int(math.floor((py - oy) * inv_cs)), 0), ncy - 1),
+            min(max(int(math.floor((pz - oz) * inv_cs)), 0), ncz - 1))
+
+
+@njit(inline="always")
 def mdbc_target(i, x, y, z, rho, mass, kind, pid, slot, wall, cell_start, fluid_before, near_fluid,
                 ncx, ncy, ncz, ox, oy, oz, inv_cs, reach, C, is2d, extrapolation, rho_min, A):
     """The mDBC density of boundary particle ``i`` (module docstring): ``(changed, rho_b,
@@ -140,9 +149,7 @@ def mdbc_target(i, x, y, z, rho, mass, kind, pid, slot, wall, cell_start, fluid_
     xi = x[i]
     yi = y[i]
     zi = z[i]
-    ix = min(max(int(math.floor((xi - ox) * inv_cs)), 0), ncx - 1)
-    iy = min(max(int(math.floor((yi - oy) * inv_cs)), 0), ncy - 1)
-    iz = min(max(int(math.floor((zi - oz) * inv_cs)), 0), ncz - 1)
+    ix, iy, iz = cell_xyz(xi, yi, zi, ox, oy, oz, inv_cs, ncx, ncy, ncz)
     seen = near_fluid[(iz * ncy + iy) * ncx + ix] != 0
     if seen:
         seen = False
@@ -167,9 +174,7 @@ def mdbc_target(i, x, y, z, rho, mass, kind, pid, slot, wall, cell_start, fluid_
     gx = x[i] + 2.0 * wx
     gy = y[i] + 2.0 * wy
     gz = z[i] + 2.0 * wz
-    ix = min(max(int(math.floor((gx - ox) * inv_cs)), 0), ncx - 1)
-    iy = min(max(int(math.floor((gy - oy) * inv_cs)), 0), ncy - 1)
-    iz = min(max(int(math.floor((gz - oz) * inv_cs)), 0), ncz - 1)
+    ix, iy, iz = cell_xyz(gx, gy, gz, ox, oy, oz, inv_cs, ncx, ncy, ncz)
     if near_fluid[(iz * ncy + iy) * ncx + ix] == 0:
         return True, max(C.rho0, rho_min), 0
     for r in range(4):
@@ -291,9 +296,7 @@ def adami_target(i, x, y, z, rho, mass, kind, cell_start, fluid_before, near_flu
     xi = x[i]
     yi = y[i]
     zi = z[i]
-    ix = min(max(int(math.floor((xi - ox) * inv_cs)), 0), ncx - 1)
-    iy = min(max(int(math.floor((yi - oy) * inv_cs)), 0), ncy - 1)
-    iz = min(max(int(math.floor((zi - oz) * inv_cs)), 0), ncz - 1)
+    ix, iy, iz = cell_xyz(xi, yi, zi, ox, oy, oz, inv_cs, ncx, ncy, ncz)
     if near_fluid[(iz * ncy + iy) * ncx + ix] == 0:
         return max(C.rho0, rho_min), 0
     sw = 0.0

@@ -8,6 +8,9 @@ ratio open / closed. The open run holds fewer fluid particles (the buffers repla
 them), so the comparison is per step of the same domain, as the target says.
 
     python benchmarks/bench_open_boundaries.py --steps 30 --repeats 3 --threads 2
+
+On a GPU: ``--backend cuda`` (and ``--precision single``); there a step of the open run also finds
+the particles near the zones on the device and moves only their rows to the host and back.
 """
 
 from __future__ import annotations
@@ -47,7 +50,8 @@ def timed(arrays, attrs, spec, a):
     from solvers.sph.solver import Simulation
 
     ob = OpenBoundaries(spec) if spec else None
-    sim = Simulation.from_arrays(arrays, attrs, SPHParams(), open_boundaries=ob)
+    sim = Simulation.from_arrays(arrays, attrs, SPHParams(backend=a.backend, precision=a.precision),
+                                 open_boundaries=ob)
     sim.use_threads(a.threads)
     for _ in range(3):  # warm: compiled, caches filled
         sim.step()
@@ -68,6 +72,8 @@ def main(argv=None) -> int:
     ap.add_argument("--steps", type=int, default=30)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--threads", type=int, default=None)
+    ap.add_argument("--backend", default="cpu", help="cpu (default) | cuda")
+    ap.add_argument("--precision", default="double", help="double (default) | single (cuda)")
     a = ap.parse_args(argv)
     arrays, attrs, spec = build(a)
     res = {"closed": [], "open": []}

@@ -20,9 +20,10 @@
           DualSPHysics' mDBC2 and Adami et al. 2012). A ghost that few fluid particles reach
           (kernel sum ``sum V W < 0.1``, spray) or whose matrix is near singular takes the
           Shepard value ``sum m W / sum V W``, not below rho0; a ghost with no fluid within 2h,
-          or a boundary particle with none within (2 + skin/2) h of itself (whose density no fluid
-          particle can read before the next update), gives rho0. Boundary velocities stay zero; the boundary density is set once per step
-          (at t^n, as DualSPHysics does by default) and is not integrated.
+          or a boundary particle with none within (2 + skin/2) h of itself (whose density no
+          fluid particle can read before the next update), gives rho0. Boundary velocities stay
+          zero; the boundary density is set once per step (at t^n, as DualSPHysics does by
+          default) and is not integrated.
 
 ``adami`` the generalised wall boundary condition of Adami, Hu & Adams (2012, J. Comput. Phys. 231,
           7057-7075; PySPH's and SPHinXsys' wall): every boundary particle takes the Shepard
@@ -139,8 +140,8 @@ def mdbc_target(i, x, y, z, rho, mass, kind, pid, slot, wall, cell_start, fluid_
     if wx == 0.0 and wy == 0.0 and wz == 0.0:
         return False, 0.0, 0
     inv_h = C.inv_h
-    # A boundary particle no fluid particle can see (the inner layers of dry or deep ground): its
-    # density enters no rate before the next update, so the ghost's sums are not worth making
+    # A boundary particle no fluid particle can see (the inner layers of wet ground and walls):
+    # its density enters no rate before the next update, so the ghost's sums are not worth making
     # (about half of a city's boundary particles with a ghost in the water); rho0, as for a ghost
     # with no fluid near it. "Can see": a fluid particle within (2 + skin / 2) h now
     # (C.seen2), since the half-step motion stays below skin h / 2 (checked by the step) and the
@@ -171,9 +172,9 @@ def mdbc_target(i, x, y, z, rho, mass, kind, pid, slot, wall, cell_start, fluid_
     if not seen:
         return True, max(C.rho0, rho_min), 0
     nd = 3 if is2d else 4
-    gx = x[i] + 2.0 * wx
-    gy = y[i] + 2.0 * wy
-    gz = z[i] + 2.0 * wz
+    gx = xi + 2.0 * wx
+    gy = yi + 2.0 * wy
+    gz = zi + 2.0 * wz
     ix, iy, iz = cell_xyz(gx, gy, gz, ox, oy, oz, inv_cs, ncx, ncy, ncz)
     if near_fluid[(iz * ncy + iy) * ncx + ix] == 0:
         return True, max(C.rho0, rho_min), 0

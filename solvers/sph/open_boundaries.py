@@ -54,9 +54,8 @@ from __future__ import annotations
 import json
 import logging
 import math
-from pathlib import Path
-
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -465,8 +464,8 @@ class OpenBoundaries:
         rho = self._hydrostatic(eta, zz) if np.all(np.isfinite(eta)) else np.full(n, rho0)
         zero = np.zeros(n)
         s.append({"x": x, "y": y, "z": zz, "vx": zero, "vy": zero.copy(), "vz": zero.copy(),
-                          "rho": rho, "mass": rho * vol, "kind": np.full(n, INLET, np.int8),
-                          "pid": pid, "halo": np.zeros(n, np.int8)})
+                  "rho": rho, "mass": rho * vol, "kind": np.full(n, INLET, np.int8),
+                  "pid": pid, "halo": np.zeros(n, np.int8)})
 
     def _hydrostatic(self, eta, z):
         """Tait density (2.6) of the hydrostatic pressure rho0 g (eta - z), not below rho0 g 0."""

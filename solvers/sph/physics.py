@@ -305,9 +305,9 @@ class RateConstants(NamedTuple):
     dbc: float          # 1: boundary particles integrate continuity (dbc); 0: their density is set
     riemann: float      # limiter of the Riemann dissipation (Zhang et al. 2017; 0: off)
     c0: float           # reference speed of sound (m s-1)
-    seen2: float = 6.25  # (2 + skin / 2)^2: a boundary particle with no fluid within sqrt(seen2) h
-    #                      sees none within 2h before the next boundary update (half-step motion
-    #                      below skin h / 2); mDBC skips its ghost (boundaries.mdbc_target)
+    seen2: float        # (2 + skin / 2)^2: a boundary particle with no fluid within sqrt(seen2) h
+    #                     sees none within 2h before the next boundary update (half-step motion
+    #                     below skin h / 2); mDBC skips its ghost (boundaries.mdbc_target)
 
 
 @njit(inline="always")

@@ -87,12 +87,41 @@ def test_slurm_profile_plans_solver_rules_under_srun(root, tmp_path):
         sph = [ln for ln in shells if "-m solvers.sph run" in ln]
         sra = [ln for ln in shells if "-m solvers.ocm" in ln]
         assert len(sph) == 2 and all(
-            f"NUMBA_NUM_THREADS=1 srun --mpi=pmi2 -n {n_sph} python -m mpi4py" in ln
+            f"NUMBA_NUM_THREADS=1 srun --mpi=pmi2 -n {n_sph} -c 1 python -m mpi4py" in ln
             and f"--ranks {n_sph}" in ln and "sph.partial --resume" in ln for ln in sph), sph
-        assert len(sra) == 1 and f"srun --mpi=pmi2 -n {n_sra} python -m mpi4py" in sra[0]
+        assert len(sra) == 1 and f"srun --mpi=pmi2 -n {n_sra} -c 1 python -m mpi4py" in sra[0]
         assert f"--ranks {n_sra}" in sra[0]
         assert "slurm_account=CHANGE_ME" in res.stdout
         assert f"tasks={n_sph}" in res.stdout and "cpus_per_task=1" in res.stdout
+
+
+def test_allocation_profile_plans_solver_steps_with_their_cpus(root, tmp_path):
+    """profiles/slurm-allocation (the whole DAG inside one SLURM job) plans the solver rules as job
+    steps `srun --mpi=pmi2 --exact -n N -c T` with the scenario's ranks and threads per rank
+    (tiny with sph.threads 2 and seismic.solver.threads 3: -n 2 -c 2 and -n 2 -c 3, the
+    NUMBA_NUM_THREADS of each rank the same), the other rules as local jobs; the job script
+    refuses to run outside a SLURM job (tests/test_workflow_tiny.py runs it under sbatch)."""
+    import os
+
+    threads = tmp_path / "threads.yaml"
+    threads.write_text("sph: {threads: 2}\nseismic: {solver: {threads: 3}}\n")
+    res = snakemake(root, "--profile", str(root / "profiles" / "slurm-allocation"), "-n", "-p",
+                    "--cores", "2", "--directory", str(root), "--configfile",
+                    str(root / "config/scenarios/tiny.yaml"), str(threads),
+                    "--config", f"results_dir={tmp_path}")
+    assert res.returncode == 0, res.stderr[-3000:] + res.stdout[-3000:]
+    shells = [ln for ln in res.stdout.splitlines() if ln.startswith("Shell command:")]
+    sph = [ln for ln in shells if "-m solvers.sph run" in ln]
+    sra = [ln for ln in shells if "-m solvers.ocm" in ln]
+    assert len(sph) == 2 and all(
+        "NUMBA_NUM_THREADS=2 srun --mpi=pmi2 --exact -n 2 -c 2 python -m mpi4py" in ln
+        and "--threads 2 --ranks 2" in ln for ln in sph), sph
+    assert len(sra) == 1 and "NUMBA_NUM_THREADS=3 srun --mpi=pmi2 --exact -n 2 -c 3 python" in sra[0]
+    assert not [ln for ln in shells if "sbatch" in ln]
+    env = {k: v for k, v in os.environ.items() if not k.startswith("SLURM_")}
+    outside = subprocess.run(["bash", str(root / "profiles" / "slurm-allocation" / "job.sbatch")],
+                             cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60)
+    assert outside.returncode == 2 and "submit it with sbatch" in outside.stderr, outside.stderr
 
 
 def test_the_default_profile_is_loaded_and_reruns_incomplete_jobs(root, tmp_path):
@@ -150,7 +179,7 @@ def test_a_failing_mpi_rule_shows_the_solvers_error_on_the_console(root, tmp_pat
     assert f"AOM0051801241951.EW, line 21: data line '{first} x?y' holds a non-integer count" \
         in res.stderr, res.stderr[-3000:]
     assert not (work / "results" / "tiny" / "seismic" / "response.nc").exists()
-    for profile in ("default", "slurm"):
+    for profile in ("default", "slurm", "slurm-allocation"):
         cfg = yaml.safe_load((root / "profiles" / profile / "config.yaml").read_text())
         assert cfg["show-failed-logs"] is True, profile
 

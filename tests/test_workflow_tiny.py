@@ -127,74 +127,127 @@ def _netcdf_and_csv(out: Path) -> dict:
     return files
 
 
-@pytest.mark.slurm
-def test_slurm_cluster_runs_the_tiny_scenario_like_a_local_run(tiny_run, tmp_path_factory):
-    """The shipped SLURM profile on a real one-node SLURM cluster (tests/slurm/cluster.sh: Debian's
-    slurm-wlm and munge, no accounting, MpiDefault=none): every rule but `all` runs as a SLURM job,
-    both solvers run one 2-rank MPI job each (srun --mpi=pmi2), a plain `srun` of a solver is
-    refused as unconnected copies, and the products equal the local run's. Not skipped when the
-    cluster cannot start: it fails with the reason."""
-    import json
+def _same_products(out: Path, ref: Path):
+    """Every NetCDF and CSV product under ``out`` equals the one under ``ref``, value for value."""
+    import xarray as xr
+
+    mine, theirs = _netcdf_and_csv(out), _netcdf_and_csv(ref)
+    assert sorted(mine) == sorted(theirs)
+    for rel, f in mine.items():
+        if f.suffix == ".nc":
+            with xr.open_dataset(f, decode_times=False) as a, \
+                    xr.open_dataset(theirs[rel], decode_times=False) as b:
+                xr.testing.assert_equal(a.load(), b.load())
+        else:
+            assert f.read_bytes() == theirs[rel].read_bytes(), rel
+
+
+def _tiny_workdir(root: Path, base: Path, name: str) -> Path:
+    work = base / name
+    work.mkdir()
+    shutil.copytree(root / "data", work / "data")
+    shutil.copy(root / "config" / "scenarios" / "tiny.yaml", work / "tiny.yaml")
+    return work
+
+
+@pytest.fixture(scope="module")
+def slurm_cluster(tmp_path_factory):
+    """A one-node SLURM cluster of this machine (tests/slurm/cluster.sh: Debian's slurm-wlm and
+    munge, no accounting, MpiDefault=none) for this module's SLURM tests: (cluster folder, env).
+    Not skipped when it cannot start: the tests fail with the reason."""
     import os
 
-    root, _, local_out = tiny_run
-    base = tmp_path_factory.mktemp("slurm")
-    cluster = base / "cluster"
+    root = Path(__file__).resolve().parent.parent
+    cluster = tmp_path_factory.mktemp("slurm") / "cluster"
     script = root / "tests" / "slurm" / "cluster.sh"
     start = subprocess.run(["bash", str(script), "start", str(cluster)], capture_output=True,
                            text=True, timeout=900)
     if start.returncode != 0:
         pytest.fail(f"the test SLURM cluster did not start: {start.stderr[-3000:]}")
-    env = {**os.environ, "SLURM_CONF": str(cluster / "slurm.conf")}
     try:
-        work = base / "slurm city"
-        work.mkdir()
-        shutil.copytree(root / "data", work / "data")
-        shutil.copy(root / "config" / "scenarios" / "tiny.yaml", work / "tiny.yaml")
-        # a plain srun of an MPI solver (MpiDefault=none): two 1-rank copies, refused by both
-        plain = subprocess.run(
-            ["srun", "-n", "2", sys.executable, "-m", "mpi4py", "-m", "solvers.sph", "run",
-             str(work / "none.nc"), "--out", str(base / "copies"), "--end-time", "0.1"],
-            cwd=root, env=env, capture_output=True, text=True, timeout=300)
-        assert plain.returncode != 0 and "unconnected copies" in plain.stderr, plain.stderr
-        assert not (base / "copies").exists()
-        plan = smk(root, work, "-n", "--cores", "2")
-        assert plan.returncode == 0, plan.stderr[-3000:]
-        planned = sorted(r for r, _ in planned_jobs(plan.stdout) if r != "all")
-        cmd = [sys.executable, "-m", "snakemake", "--snakefile", str(root / "Snakefile"),
-               "--directory", str(work), "--configfile", str(work / "tiny.yaml"),
-               "--profile", str(root / "profiles" / "slurm"),
-               "--default-resources", "slurm_account=test", "slurm_partition=test",
-               "runtime=30", "mem_mb_per_cpu=1000",
-               "--slurm-keep-successful-logs", "--latency-wait", "10"]
-        res = subprocess.run(cmd, cwd=work, env=env, capture_output=True, text=True, timeout=1800)
-        assert res.returncode == 0, (res.stdout[-4000:], res.stderr[-4000:])
-        # every planned job went through sbatch (the plugin keeps one log per SLURM job)
-        logs = sorted(p.relative_to(work / ".snakemake" / "slurm_logs").parts[0][len("rule_"):]
-                      for p in (work / ".snakemake" / "slurm_logs").rglob("*.log"))
-        assert logs == planned, (logs, planned)
-        out = work / "results" / "tiny"
-        for case in ("intact", "damaged"):
-            info = json.loads((out / "tsunami" / case / "sph" / "run_info.json").read_text())
-            assert info["domain"]["ranks"] == 2 and info["status"] == "completed"
-            first = (work / "logs" / "tiny" / f"run_sph_{case}.log").read_text().splitlines()[0]
-            assert first.startswith("run_sph: 2 MPI rank(s)") and "srun --mpi=pmi2" in first
-        sra = (work / "logs" / "tiny" / "run_sra.log").read_text()
-        assert sra.count("on 2 rank(s)") == 1, sra[-2000:]
-        # the same products, value for value
-        import xarray as xr
-
-        mine, ref = _netcdf_and_csv(out), _netcdf_and_csv(local_out)
-        assert sorted(mine) == sorted(ref)
-        for rel, f in mine.items():
-            if f.suffix == ".nc":
-                with xr.open_dataset(f, decode_times=False) as a, \
-                        xr.open_dataset(ref[rel], decode_times=False) as b:
-                    xr.testing.assert_equal(a.load(), b.load())
-            else:
-                assert f.read_bytes() == ref[rel].read_bytes(), rel
+        yield cluster, {**os.environ, "SLURM_CONF": str(cluster / "slurm.conf")}
     finally:
         subprocess.run(["bash", str(script), "stop", str(cluster)], timeout=120)
+
+
+@pytest.mark.slurm
+def test_slurm_cluster_runs_the_tiny_scenario_like_a_local_run(tiny_run, slurm_cluster,
+                                                                tmp_path_factory):
+    """The shipped SLURM profile (profiles/slurm) on a real one-node SLURM cluster: every rule but
+    `all` runs as a SLURM job, both solvers run one 2-rank MPI job each (srun --mpi=pmi2), a plain
+    `srun` of a solver is refused as unconnected copies, and the products equal the local run's."""
+    import json
+
+    root, _, local_out = tiny_run
+    _, env = slurm_cluster
+    base = tmp_path_factory.mktemp("slurm-jobs")
+    work = _tiny_workdir(root, base, "slurm city")
+    # a plain srun of an MPI solver (MpiDefault=none): two 1-rank copies, refused by both
+    plain = subprocess.run(
+        ["srun", "-n", "2", sys.executable, "-m", "mpi4py", "-m", "solvers.sph", "run",
+         str(work / "none.nc"), "--out", str(base / "copies"), "--end-time", "0.1"],
+        cwd=root, env=env, capture_output=True, text=True, timeout=300)
+    assert plain.returncode != 0 and "unconnected copies" in plain.stderr, plain.stderr
+    assert not (base / "copies").exists()
+    plan = smk(root, work, "-n", "--cores", "2")
+    assert plan.returncode == 0, plan.stderr[-3000:]
+    planned = sorted(r for r, _ in planned_jobs(plan.stdout) if r != "all")
+    cmd = [sys.executable, "-m", "snakemake", "--snakefile", str(root / "Snakefile"),
+           "--directory", str(work), "--configfile", str(work / "tiny.yaml"),
+           "--profile", str(root / "profiles" / "slurm"),
+           "--default-resources", "slurm_account=test", "slurm_partition=test",
+           "runtime=30", "mem_mb_per_cpu=1000",
+           "--slurm-keep-successful-logs", "--latency-wait", "10"]
+    res = subprocess.run(cmd, cwd=work, env=env, capture_output=True, text=True, timeout=1800)
+    assert res.returncode == 0, (res.stdout[-4000:], res.stderr[-4000:])
+    # every planned job went through sbatch (the plugin keeps one log per SLURM job)
+    logs = sorted(p.relative_to(work / ".snakemake" / "slurm_logs").parts[0][len("rule_"):]
+                  for p in (work / ".snakemake" / "slurm_logs").rglob("*.log"))
+    assert logs == planned, (logs, planned)
+    out = work / "results" / "tiny"
+    for case in ("intact", "damaged"):
+        info = json.loads((out / "tsunami" / case / "sph" / "run_info.json").read_text())
+        assert info["domain"]["ranks"] == 2 and info["status"] == "completed"
+        first = (work / "logs" / "tiny" / f"run_sph_{case}.log").read_text().splitlines()[0]
+        assert first.startswith("run_sph: 2 MPI rank(s)") and "srun --mpi=pmi2" in first
+    sra = (work / "logs" / "tiny" / "run_sra.log").read_text()
+    assert sra.count("on 2 rank(s)") == 1, sra[-2000:]
+    _same_products(out, local_out)
+
+
+@pytest.mark.slurm
+def test_one_slurm_allocation_runs_the_tiny_scenario_like_a_local_run(tiny_run, slurm_cluster,
+                                                                      tmp_path_factory):
+    """The whole DAG in one SLURM job (profiles/slurm-allocation/job.sbatch): one batch job, the
+    two solver rules' MPI runs as its only job steps (3: run_sra and the two run_sph), each on 2
+    ranks under `srun --mpi=pmi2 --exact`, and the products equal the local run's."""
+    import json
+
+    root, _, local_out = tiny_run
+    cluster, env = slurm_cluster
+    work = _tiny_workdir(root, tmp_path_factory.mktemp("slurm-allocation"), "one job")
+    res = subprocess.run(
+        ["sbatch", "--wait", "--parsable", "-p", "test", "--ntasks", "2", "--cpus-per-task", "1",
+         "--time", "30", str(root / "profiles" / "slurm-allocation" / "job.sbatch"),
+         "--snakefile", str(root / "Snakefile"), "--directory", str(work),
+         "--configfile", str(work / "tiny.yaml")],
+        cwd=work, env=env, capture_output=True, text=True, timeout=1800)
+    job = res.stdout.strip().split(";")[0]
+    joblog = work / f"slurm-tsunamicity-{job}.log"
+    text = joblog.read_text() if joblog.exists() else ""
+    assert res.returncode == 0, (res.stderr[-2000:], text[-4000:])
+    assert "39 of 39 steps (100%) done" in text, text[-4000:]
+    steps = re.findall(rf"launch task StepId={job}\.(\d+)", (cluster / "slurmd.log").read_text())
+    assert sorted(set(steps)) == ["0", "1", "2"], steps
+    out = work / "results" / "tiny"
+    for case in ("intact", "damaged"):
+        info = json.loads((out / "tsunami" / case / "sph" / "run_info.json").read_text())
+        assert info["domain"]["ranks"] == 2 and info["status"] == "completed"
+        first = (work / "logs" / "tiny" / f"run_sph_{case}.log").read_text().splitlines()[0]
+        assert first.startswith("run_sph: 2 MPI rank(s)") and "srun --mpi=pmi2 --exact" in first
+    sra = (work / "logs" / "tiny" / "run_sra.log").read_text()
+    assert sra.count("on 2 rank(s)") == 1, sra[-2000:]
+    _same_products(out, local_out)
 
 
 def test_threshold_change_reruns_only_damage_and_the_damaged_case(tiny_run):

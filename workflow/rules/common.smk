@@ -8,12 +8,16 @@ CONDA_ENV = os.path.join(workflow.basedir, "workflow", "envs", "tsunamicity.yaml
 
 def mpi_layout(per_rank: int):
     """For an MPI job that reserves ``threads: tasks * per_rank`` cores: the params functions
-    (ranks, threads per rank) of a job, with ``resources.tasks`` the ranks asked for.
+    (ranks, threads per rank, launch command) of a job, with ``resources.tasks`` the ranks asked
+    for and ``resources.mpi`` the launcher.
 
     Local (``mpiexec``): within the cores the job was given (Snakemake lowers a rule's threads to
     --cores), so ``--cores 1`` runs one rank of one thread, never more processes than cores.
     Under ``srun`` the SLURM allocation decides: ``resources.tasks`` ranks of
-    ``resources.cpus_per_task`` threads (profiles/slurm), whatever the submitting host has."""
+    ``resources.cpus_per_task`` threads (profiles/slurm, profiles/slurm-allocation), whatever the
+    submitting host has. The launch command then names the CPUs of each rank (``srun -n N -c T``):
+    since SLURM 22.05 srun no longer takes them from the job's --cpus-per-task, and a step inside
+    one allocation for the whole DAG (profiles/slurm-allocation) must say what it needs."""
 
     def srun(resources):
         return str(resources.mpi).split()[0].endswith("srun")
@@ -28,7 +32,13 @@ def mpi_layout(per_rank: int):
             return int(getattr(resources, "cpus_per_task", per_rank))
         return max(1, min(per_rank, threads // ranks(wildcards, threads, resources)))
 
-    return ranks, threads_per_rank
+    def launch(wildcards, threads, resources):
+        n = ranks(wildcards, threads, resources)
+        if srun(resources):
+            return f"{resources.mpi} -n {n} -c {threads_per_rank(wildcards, threads, resources)}"
+        return f"{resources.mpi} -n {n}"
+
+    return ranks, threads_per_rank, launch
 
 
 def source_files(sources):

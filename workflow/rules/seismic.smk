@@ -42,6 +42,7 @@ rule run_sra:
         options=sra_options(config["ground_motion"], config["seismic"]["solver"]),
         ranks=mpi_layout(config["seismic"]["solver"]["threads"])[0],
         per_rank=mpi_layout(config["seismic"]["solver"]["threads"])[1],
+        launch=mpi_layout(config["seismic"]["solver"]["threads"])[2],
     threads: config["mpi"]["ocm_tasks"] * config["seismic"]["solver"]["threads"]
     resources:
         mpi=config["mpi"]["launcher"],
@@ -52,7 +53,7 @@ rule run_sra:
     shell:
         "echo 'run_sra: {params.ranks} MPI rank(s) x {params.per_rank} thread(s) under {resources.mpi} "
         "({resources.tasks} rank(s) asked for; {threads} core(s) reserved here)' > {log:q}; "
-        "NUMBA_NUM_THREADS={params.per_rank} {resources.mpi} -n {params.ranks} "
+        "NUMBA_NUM_THREADS={params.per_rank} {params.launch} "
         "python -m mpi4py -m solvers.ocm run {input.models:q} --motion {input.motion:q} "
         "{params.options} --ranks {params.ranks} --out {output.response:q} >> {log:q} 2>&1"
 

@@ -29,6 +29,7 @@ rule run_sph:
         work=lambda wc, output: os.path.dirname(output.diagnostics) + ".partial",
         ranks=mpi_layout(config["sph"]["threads"])[0],
         per_rank=mpi_layout(config["sph"]["threads"])[1],
+        launch=mpi_layout(config["sph"]["threads"])[2],
     # every rank's threads are reserved (not one rank's), so two SPH cases never oversubscribe
     threads: config["mpi"]["sph_tasks"] * config["sph"]["threads"]
     resources:
@@ -40,7 +41,7 @@ rule run_sph:
     shell:
         "echo 'run_sph: {params.ranks} MPI rank(s) x {params.per_rank} thread(s) under {resources.mpi} "
         "({resources.tasks} rank(s) asked for; {threads} core(s) reserved here)' > {log:q}; "
-        "NUMBA_NUM_THREADS={params.per_rank} {resources.mpi} -n {params.ranks} "
+        "NUMBA_NUM_THREADS={params.per_rank} {params.launch} "
         "python -m mpi4py -m solvers.sph run {input.particles:q} {params.open_option} --out {params.out:q} --work {params.work:q} "
         "--resume {params.options} "
         "--threads {params.per_rank} --ranks {params.ranks} --progress-seconds 10 >> {log:q} 2>&1"

@@ -1,7 +1,11 @@
-# Run the same DAG on a SLURM cluster (needs `pip install -e '.[slurm]'`, i.e.
-# snakemake-executor-plugin-slurm):
+# Run the same DAG on a SLURM cluster, every rule a SLURM job of its own (needs
+# `pip install -e '.[slurm]'`, i.e. snakemake-executor-plugin-slurm):
 #
 #   snakemake --profile profiles/slurm --configfile config/scenarios/<city>.yaml
+#
+# For a DAG of many short rules, profiles/slurm-allocation runs it all inside one SLURM job
+# instead (each rule here costs two Snakemake starts and a status query: the tiny scenario takes
+# 3.6-3.8x its local time this way, about its local time in one allocation).
 #
 # What you set (README, "Running on a cluster"):
 # * slurm_account and slurm_partition below (or on the command line:

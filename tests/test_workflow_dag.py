@@ -66,6 +66,14 @@ def test_bad_dem_fails_the_rule_and_leaves_no_partial_output(root, tmp_path):
     assert not [p for p in leftovers if p.is_file()], leftovers
 
 
+def _planned_solver_shells(res):
+    """(run_sph lines, run_sra lines, all lines) of the shell commands of a `-n -p` run."""
+    assert res.returncode == 0, res.stderr[-3000:] + res.stdout[-3000:]
+    shells = [ln for ln in res.stdout.splitlines() if ln.startswith("Shell command:")]
+    return ([ln for ln in shells if "-m solvers.sph run" in ln],
+            [ln for ln in shells if "-m solvers.ocm" in ln], shells)
+
+
 def test_slurm_profile_plans_solver_rules_under_srun(root, tmp_path):
     """The SLURM profile parses with snakemake-executor-plugin-slurm and turns the solver rules into
     MPI jobs launched with `srun --mpi=pmi2` (the mpich wheel's PMI) with the ranks the scenario
@@ -82,10 +90,7 @@ def test_slurm_profile_plans_solver_rules_under_srun(root, tmp_path):
                         "--directory", str(root), "--configfile",
                         str(root / "config/scenarios/tiny.yaml"), *extra,
                         "--config", f"results_dir={tmp_path}")
-        assert res.returncode == 0, res.stderr[-3000:] + res.stdout[-3000:]
-        shells = [ln for ln in res.stdout.splitlines() if ln.startswith("Shell command:")]
-        sph = [ln for ln in shells if "-m solvers.sph run" in ln]
-        sra = [ln for ln in shells if "-m solvers.ocm" in ln]
+        sph, sra, _ = _planned_solver_shells(res)
         assert len(sph) == 2 and all(
             f"NUMBA_NUM_THREADS=1 srun --mpi=pmi2 -n {n_sph} -c 1 python -m mpi4py" in ln
             and f"--ranks {n_sph}" in ln and "sph.partial --resume" in ln for ln in sph), sph
@@ -109,10 +114,7 @@ def test_allocation_profile_plans_solver_steps_with_their_cpus(root, tmp_path):
                     "--cores", "2", "--directory", str(root), "--configfile",
                     str(root / "config/scenarios/tiny.yaml"), str(threads),
                     "--config", f"results_dir={tmp_path}")
-    assert res.returncode == 0, res.stderr[-3000:] + res.stdout[-3000:]
-    shells = [ln for ln in res.stdout.splitlines() if ln.startswith("Shell command:")]
-    sph = [ln for ln in shells if "-m solvers.sph run" in ln]
-    sra = [ln for ln in shells if "-m solvers.ocm" in ln]
+    sph, sra, shells = _planned_solver_shells(res)
     assert len(sph) == 2 and all(
         "NUMBA_NUM_THREADS=2 srun --mpi=pmi2 --exact -n 2 -c 2 python -m mpi4py" in ln
         and "--threads 2 --ranks 2" in ln for ln in sph), sph

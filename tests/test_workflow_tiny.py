@@ -142,6 +142,21 @@ def _same_products(out: Path, ref: Path):
             assert f.read_bytes() == theirs[rel].read_bytes(), rel
 
 
+def _check_two_rank_solvers(work: Path, launcher: str):
+    """Both SPH cases and the OCM run of the tiny scenario in ``work`` ran on 2 MPI ranks under
+    ``launcher`` (their logs' first lines, run_info) and completed."""
+    import json
+
+    for case in ("intact", "damaged"):
+        info = json.loads((work / "results" / "tiny" / "tsunami" / case / "sph" / "run_info.json")
+                          .read_text())
+        assert info["domain"]["ranks"] == 2 and info["status"] == "completed"
+        first = (work / "logs" / "tiny" / f"run_sph_{case}.log").read_text().splitlines()[0]
+        assert first.startswith("run_sph: 2 MPI rank(s)") and launcher in first, first
+    sra = (work / "logs" / "tiny" / "run_sra.log").read_text()
+    assert sra.count("on 2 rank(s)") == 1 and launcher in sra.splitlines()[0], sra[-2000:]
+
+
 def _tiny_workdir(root: Path, base: Path, name: str) -> Path:
     work = base / name
     work.mkdir()
@@ -176,8 +191,6 @@ def test_slurm_cluster_runs_the_tiny_scenario_like_a_local_run(tiny_run, slurm_c
     """The shipped SLURM profile (profiles/slurm) on a real one-node SLURM cluster: every rule but
     `all` runs as a SLURM job, both solvers run one 2-rank MPI job each (srun --mpi=pmi2), a plain
     `srun` of a solver is refused as unconnected copies, and the products equal the local run's."""
-    import json
-
     root, _, local_out = tiny_run
     _, env = slurm_cluster
     base = tmp_path_factory.mktemp("slurm-jobs")
@@ -204,15 +217,8 @@ def test_slurm_cluster_runs_the_tiny_scenario_like_a_local_run(tiny_run, slurm_c
     logs = sorted(p.relative_to(work / ".snakemake" / "slurm_logs").parts[0][len("rule_"):]
                   for p in (work / ".snakemake" / "slurm_logs").rglob("*.log"))
     assert logs == planned, (logs, planned)
-    out = work / "results" / "tiny"
-    for case in ("intact", "damaged"):
-        info = json.loads((out / "tsunami" / case / "sph" / "run_info.json").read_text())
-        assert info["domain"]["ranks"] == 2 and info["status"] == "completed"
-        first = (work / "logs" / "tiny" / f"run_sph_{case}.log").read_text().splitlines()[0]
-        assert first.startswith("run_sph: 2 MPI rank(s)") and "srun --mpi=pmi2" in first
-    sra = (work / "logs" / "tiny" / "run_sra.log").read_text()
-    assert sra.count("on 2 rank(s)") == 1, sra[-2000:]
-    _same_products(out, local_out)
+    _check_two_rank_solvers(work, "srun --mpi=pmi2")
+    _same_products(work / "results" / "tiny", local_out)
 
 
 @pytest.mark.slurm
@@ -221,8 +227,6 @@ def test_one_slurm_allocation_runs_the_tiny_scenario_like_a_local_run(tiny_run, 
     """The whole DAG in one SLURM job (profiles/slurm-allocation/job.sbatch): one batch job, the
     two solver rules' MPI runs as its only job steps (3: run_sra and the two run_sph), each on 2
     ranks under `srun --mpi=pmi2 --exact`, and the products equal the local run's."""
-    import json
-
     root, _, local_out = tiny_run
     cluster, env = slurm_cluster
     work = _tiny_workdir(root, tmp_path_factory.mktemp("slurm-allocation"), "one job")
@@ -239,15 +243,8 @@ def test_one_slurm_allocation_runs_the_tiny_scenario_like_a_local_run(tiny_run, 
     assert "39 of 39 steps (100%) done" in text, text[-4000:]
     steps = re.findall(rf"launch task StepId={job}\.(\d+)", (cluster / "slurmd.log").read_text())
     assert sorted(set(steps)) == ["0", "1", "2"], steps
-    out = work / "results" / "tiny"
-    for case in ("intact", "damaged"):
-        info = json.loads((out / "tsunami" / case / "sph" / "run_info.json").read_text())
-        assert info["domain"]["ranks"] == 2 and info["status"] == "completed"
-        first = (work / "logs" / "tiny" / f"run_sph_{case}.log").read_text().splitlines()[0]
-        assert first.startswith("run_sph: 2 MPI rank(s)") and "srun --mpi=pmi2 --exact" in first
-    sra = (work / "logs" / "tiny" / "run_sra.log").read_text()
-    assert sra.count("on 2 rank(s)") == 1, sra[-2000:]
-    _same_products(out, local_out)
+    _check_two_rank_solvers(work, "srun --mpi=pmi2 --exact")
+    _same_products(work / "results" / "tiny", local_out)
 
 
 def test_threshold_change_reruns_only_damage_and_the_damaged_case(tiny_run):

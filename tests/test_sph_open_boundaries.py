@@ -124,6 +124,25 @@ def test_outflow_buffer_particles_move_out_and_go():
     assert np.all(s.vx[out] >= 0.0)
 
 
+def test_outflow_gives_water_back_when_the_flow_at_its_line_turns():
+    """Water flowing towards the inflow (fed at -U there): the outflow's extrapolated velocity is
+    -U, so its buffer particles move back across the line and are fluid again (a buffer that only
+    moves outwards would rectify every oscillation at the line into a net outflow); the mass
+    balance stays exact (they count against left)."""
+    arrays, attrs, spec = _flume(velocity=-U)
+    sim = Simulation.from_arrays(arrays, attrs, SPHParams(), open_boundaries=OpenBoundaries(spec))
+    s = sim.state
+    line = attrs["outflow_x"]
+    front = set(s.pid[(s.kind == OUTLET) & (s.x < line + DX)].tolist())
+    assert front, "the front layer of the outflow buffer"
+    worst = _run_to(sim, 1.5 * DX / U)
+    s = sim.state
+    again = front & set(s.pid[s.kind == 0].tolist())
+    assert again == front, (len(again), len(front))
+    assert np.all(s.x[s.kind == OUTLET] >= line - 1e-12)
+    assert worst < 1e-12
+
+
 # ------------------------------------------------------------------------------- forcing
 def test_solitary_forcing_profile():
     f = SolitaryForcing(height=0.05, still_level=0.25, g=9.81)

@@ -24,12 +24,17 @@ forcing: ``steady``, ``solitary`` (analytic) or ``timeseries`` (a file of
 Outflow (``normal`` points out of the domain; the buffer is ``0 <= s < layers dx``): a fluid
 particle that crosses the line becomes an outflow particle (counted as left, with its mass). Each
 step the outflow particles take the zero-gradient extrapolation of the fluid (Tafuni et al.): per
-column, the mean horizontal velocity of the fluid within 2h in front of the line (its outward
-normal component kept >= 0, so nothing flows back) and the hydrostatic density below the water
-level found there (highest fluid particle + dx/2); they move with that velocity and are removed at
-the back of the buffer. The water is carried out at the speed it arrives, so the boundary neither
-holds it back (reflection) nor pulls it (the suction of a bare cut, where the fluid would lose half
-its kernel support).
+column, the mean horizontal velocity of the fluid within 2h in front of the line and the
+hydrostatic density below the water level found there (highest fluid particle + dx/2); they move
+with that velocity, are removed at the back of the buffer, and become fluid again (subtracted
+from left, which is the net outflow) when the flow at the line turns and carries them back across
+it. The water is
+carried out at the speed it arrives, so the boundary neither holds it back (reflection) nor pulls
+it (the suction of a bare cut, where the fluid would lose half its kernel support). Letting the
+extrapolated velocity turn matters: a buffer that only moves outwards rectifies every acoustic or
+sloshing oscillation at the line into a net outflow (a 2D flume at d/dx = 20 lost a quarter of a
+solitary wave's volume that way before the wave reached the outflow, and the drawdown slowed the
+wave).
 
 Mass: ``initial + entered - left - removed = current`` fluid mass is checked every step (to 1e-9 of
 initial + entered; sums of equal masses in another order differ by ~1e-15 per particle).
@@ -616,7 +621,8 @@ class OpenBoundaries:
 
     def _outflow_state(self, sim, s, move_dt: float) -> None:
         """Fluid past an outflow line becomes outflow particles; the outflow particles take the
-        column means of the fluid in front of the line and move on; those past the buffer go."""
+        column means of the fluid in front of the line and move on; those past the buffer go, those
+        carried back in front of the line are fluid again."""
         if not self.outflows:
             return
         h = self.sim_consts[4]
@@ -648,10 +654,6 @@ class OpenBoundaries:
             cnt = np.maximum(sums[2][oc], 1.0)
             vx = np.where(have, sums[0][oc] / cnt, s.vx[allx])
             vy = np.where(have, sums[1][oc] / cnt, s.vy[allx]) if z.dim == 3 else np.zeros(allx.size)
-            vn = vx * z.normal[0] + vy * z.normal[1]
-            back = np.minimum(vn, 0.0)  # nothing flows back in through an outflow
-            vx -= back * z.normal[0]
-            vy -= back * z.normal[1]
             s.vx[allx], s.vy[allx], s.vz[allx] = vx, vy, 0.0
             eta = top[oc] + 0.5 * sim.dx
             s.rho[allx] = np.where(have, self._hydrostatic(eta, s.z[allx]), s.rho[allx])
@@ -660,6 +662,10 @@ class OpenBoundaries:
                 s.y[idx] += move_dt * s.vy[idx]
             osp, _ = z.coords(s.x[allx], s.y[allx])
             remove[allx[osp >= z.depth]] = True
+            back = allx[osp < 0.0]  # the flow at the line turned: fluid again, no longer gone
+            s.kind[back] = FLUID
+            self.left -= int(back.size)
+            self.left_mass -= float(s.mass[back].sum())
         if remove.any():
             s.keep(~remove)
 

@@ -33,8 +33,8 @@ carried out at the speed it arrives, so the boundary neither holds it back (refl
 it (the suction of a bare cut, where the fluid would lose half its kernel support). Letting the
 extrapolated velocity turn matters: a buffer that only moves outwards rectifies every acoustic or
 sloshing oscillation at the line into a net outflow (a 2D flume at d/dx = 20 lost a quarter of a
-solitary wave's volume that way before the wave reached the outflow, and the drawdown slowed the
-wave).
+solitary wave's volume that way before the wave reached the outflow, and the wave lost height in
+the drawdown).
 
 Mass: ``initial + entered - left - removed = current`` fluid mass is checked every step (to 1e-9 of
 initial + entered; sums of equal masses in another order differ by ~1e-15 per particle).

@@ -5,7 +5,7 @@
 #
 # For a DAG of many short rules, profiles/slurm-allocation runs it all inside one SLURM job
 # instead (each rule here costs two Snakemake starts and a status query: the tiny scenario takes
-# 3.6-3.8x its local time this way, about its local time in one allocation).
+# 3.6-4.0x its local time this way, about its local time in one allocation).
 #
 # What you set (README, "Running on a cluster"):
 # * slurm_account and slurm_partition below (or on the command line:

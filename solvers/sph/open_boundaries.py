@@ -28,9 +28,9 @@ column, the mean horizontal velocity of the fluid within 2h in front of the line
 hydrostatic density below the water level found there (highest fluid particle + dx/2); they move
 with that velocity, are removed at the back of the buffer, and become fluid again (subtracted
 from left, which is the net outflow) when the flow at the line turns and carries them back across
-it. The water is
-carried out at the speed it arrives, so the boundary neither holds it back (reflection) nor pulls
-it (the suction of a bare cut, where the fluid would lose half its kernel support). Letting the
+it. The water is carried out at the speed it arrives, so the boundary neither holds it back
+(reflection) nor pulls it (the suction of a bare cut, where the fluid would lose half its kernel
+support). Letting the
 extrapolated velocity turn matters: a buffer that only moves outwards rectifies every acoustic or
 sloshing oscillation at the line into a net outflow (a 2D flume at d/dx = 20 lost a quarter of a
 solitary wave's volume that way before the wave reached the outflow, and the wave lost height in

@@ -25,6 +25,10 @@ rule build_ocm_models:
         "../../scripts/build_ocm_models.py"
 
 
+# (ranks, threads per rank, launch command) of the solver job: one layout, three params
+SRA_MPI = mpi_layout(config["seismic"]["solver"]["threads"])
+
+
 rule run_sra:
     """Seismic response analysis of every building under MPI:
     `{resources.mpi} -n {resources.tasks} python -m mpi4py -m solvers.ocm run` (mpiexec locally,
@@ -40,9 +44,9 @@ rule run_sra:
         os.path.join(BENCH, "run_sra.tsv")
     params:
         options=sra_options(config["ground_motion"], config["seismic"]["solver"]),
-        ranks=mpi_layout(config["seismic"]["solver"]["threads"])[0],
-        per_rank=mpi_layout(config["seismic"]["solver"]["threads"])[1],
-        launch=mpi_layout(config["seismic"]["solver"]["threads"])[2],
+        ranks=SRA_MPI[0],
+        per_rank=SRA_MPI[1],
+        launch=SRA_MPI[2],
     threads: config["mpi"]["ocm_tasks"] * config["seismic"]["solver"]["threads"]
     resources:
         mpi=config["mpi"]["launcher"],

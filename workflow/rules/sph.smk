@@ -1,6 +1,10 @@
 # The SPH tsunami run of each case: particles.nc -> frames, VTK, diagnostics (solvers/sph).
 
 
+# (ranks, threads per rank, launch command) of the solver job: one layout, three params
+SPH_MPI = mpi_layout(config["sph"]["threads"])
+
+
 rule run_sph:
     """SPH of one case under MPI: `{resources.mpi} -n {resources.tasks} python -m mpi4py -m solvers.sph`;
     an interrupted run resumes from its last checkpoint (sph.partial/) when rerun."""
@@ -27,9 +31,9 @@ rule run_sph:
         # leaves its checkpoints here (Snakemake deletes the declared outputs before a rerun), and
         # the rerun continues from the newest one written from the same particle file and options
         work=lambda wc, output: os.path.dirname(output.diagnostics) + ".partial",
-        ranks=mpi_layout(config["sph"]["threads"])[0],
-        per_rank=mpi_layout(config["sph"]["threads"])[1],
-        launch=mpi_layout(config["sph"]["threads"])[2],
+        ranks=SPH_MPI[0],
+        per_rank=SPH_MPI[1],
+        launch=SPH_MPI[2],
     # every rank's threads are reserved (not one rank's), so two SPH cases never oversubscribe
     threads: config["mpi"]["sph_tasks"] * config["sph"]["threads"]
     resources:

@@ -179,3 +179,34 @@ def test_mdbc_skips_only_the_boundary_particles_no_fluid_can_reach():
         assert np.array_equal(a, b)
     s.rho[within[:5]] = 1500.0  # and the test sees a change where one matters
     assert not all(np.array_equal(a, b) for a, b in zip(before, fluid_rates()))
+
+
+def test_mdbc_does_not_trust_a_barely_determined_ghost_at_a_film_tip():
+    """At the tip of the still water's film on a 1:19.85 beach (d/dx = 20) the ghost of a second-
+    layer boundary particle sees four fluid particles (densities 944-1113 kg/m3, taken from a run
+    that stopped there): their first-order solve passes the determinant test but gives 798 kg/m3 at
+    the ghost and 1539 kg/m3 extrapolated to the particle, which then pushed the film off the beach.
+    The ghost takes the Shepard value instead (956 kg/m3; boundary densities not below rho0)."""
+    a, at = cases.beach_flume_2d(depth=0.2, dx=0.01)
+    xb, zb = 4.2209608082054295, 0.17545759263864455
+    near = (a["kind"] == 1) & (np.abs(a["x"] - xb) < 0.1)
+    fluid = np.array([[4.193502961606923, 0.19461718447252765, 1000.9396500127189],
+                      [4.201296553967831, 0.19651744698525347, 977.5563585781217],
+                      [4.2135368132086946, 0.19926623870497445, 945.5470073588168],
+                      [4.21989406125176, 0.19944938237028775, 943.54855185154],
+                      [4.230089173304423, 0.19336293074166963, 1112.6065950447628]])
+    arrays = {k: v[near] for k, v in a.items()}
+    nf = fluid.shape[0]
+    extra = {"x": fluid[:, 0], "z": fluid[:, 1], "rho": fluid[:, 2],
+             "mass": np.full(nf, 0.10001135976430325), "kind": np.zeros(nf, np.int8),
+             "building_id": np.full(nf, -1, np.int32)}
+    arrays = {k: np.concatenate([v, extra.get(k, np.zeros(nf)).astype(v.dtype)])
+              for k, v in arrays.items()}
+    sim = Simulation.from_arrays(arrays, at, SPHParams(boundary="mdbc"))
+    sim.use_threads(1)
+    sim._sort()
+    sim._set_boundary()
+    s = sim.state
+    i = np.flatnonzero((s.kind == 1) & (np.abs(s.x - xb) < 1e-12) & (np.abs(s.z - zb) < 1e-12))
+    assert i.size == 1
+    assert s.rho[i[0]] == 1000.0          # max(Shepard 956, rho0), not 1539

@@ -18,8 +18,12 @@
           (``mdbc_extrapolation: gradient``, English et al. eq. 8) or the pressure cloned with
           the hydrostatic gradient, ``p_b = p(rho_g) + rho0 g . (x_b - x_g)`` (``hydrostatic``,
           DualSPHysics' mDBC2 and Adami et al. 2012). A ghost that few fluid particles reach
-          (kernel sum ``sum V W < 0.1``, spray) or whose matrix is near singular takes the
-          Shepard value ``sum m W / sum V W``, not below rho0; a ghost with no fluid within 2h,
+          (kernel sum ``sum V W < 0.1``, spray), whose matrix is near singular, or whose
+          first-order density leaves the range of its fluid neighbours' densities (widened by half
+          that range each side: at the tip of a film on a beach four neighbours give a solve
+          that passes the determinant test and returns 800 kg/m^3 from neighbours of 944-1113,
+          extrapolated to 1540 at the boundary particle) takes the Shepard value
+          ``sum m W / sum V W``, not below rho0; a ghost with no fluid within 2h,
           or a boundary particle with none within (2 + skin/2) h of itself (whose density no
           fluid particle can read before the next update), gives rho0. Boundary velocities stay
           zero; the boundary density is set once per step (at t^n, as DualSPHysics does by
@@ -56,6 +60,9 @@ from .physics import BOUNDARY, FASTMATH, FLUID
 MDBC_MIN_KERNEL_SUM = 0.1
 # determinant of the (h-scaled) correction matrix below which the first-order solve is not trusted
 MDBC_MIN_DETERMINANT = 1e-3
+# a ghost's first-order density outside the range of its fluid neighbours' densities widened by
+# this share of that range on either side is not trusted (Shepard instead)
+MDBC_RANGE_PAD = 0.5
 BLOCK = 64
 
 
@@ -181,6 +188,8 @@ def mdbc_target(i, x, y, z, rho, mass, kind, pid, slot, wall, cell_start, fluid_
     for r in range(4):
         for k in range(5):
             A[r, k] = 0.0
+    rho_lo = 1e300     # the range of the fluid densities the ghost sees
+    rho_hi = -1e300
     x_lo = max(ix - reach, 0)
     x_hi = min(ix + reach, ncx - 1)
     for kz in range(max(iz - reach, 0), min(iz + reach, ncz - 1) + 1):
@@ -202,7 +211,10 @@ def mdbc_target(i, x, y, z, rho, mass, kind, pid, slot, wall, cell_start, fluid_
                 w = C.sigma * P.cubic_w(q)
                 fq = C.sigma * P.cubic_dwdq(q) / q if q > 0.0 else 0.0
                 mj = mass[j]
-                vj = mj / rho[j]
+                rj = rho[j]
+                rho_lo = min(rho_lo, rj)
+                rho_hi = max(rho_hi, rj)
+                vj = mj / rj
                 vw = vj * w
                 # h grad_g W = -(dW/dq / q) dr  (dr points from the ghost to j)
                 gwx = -fq * drx
@@ -244,6 +256,11 @@ def mdbc_target(i, x, y, z, rho, mass, kind, pid, slot, wall, cell_start, fluid_
     if phi >= MDBC_MIN_KERNEL_SUM:
         det = P.gauss_solve(A, nd)
         ok = det >= MDBC_MIN_DETERMINANT
+        if ok:
+            # a first-order value far outside the densities it interpolates is the noise of a
+            # barely determined system (a thin film: four neighbours in 2D), not the field
+            pad = MDBC_RANGE_PAD * (rho_hi - rho_lo) + 1e-9 * C.rho0
+            ok = rho_lo - pad <= A[0, nd] <= rho_hi + pad
     if not ok:
         return True, max(shepard, C.rho0, rho_min), 1
     rho_g = A[0, nd]

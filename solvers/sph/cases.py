@@ -100,14 +100,19 @@ class _Lattice:
 def tank_case(dim: int, interior: tuple, fluid_box: tuple, dx: float, hdx: float = 1.3,
               rho0: float = 1000.0, obstacle: tuple | None = None, case: str = "tank",
               top_margin: float | None = None, obstacles: list | None = None, wet_bed: float = 0.0,
-              snap: bool = False):
+              snap: bool = False, bed=None):
     """Open-topped rectangular tank with walls and floor of boundary particles (module docstring).
 
     ``interior = (lo, hi)``: inner faces of the tank (3-vectors, m; y ignored in 2D); ``fluid_box``:
     the initial water block (lo, hi); ``obstacles``: solid boxes ``(lo, hi)`` standing on the floor
     (``obstacle``: one box, the older form); ``wet_bed``: depth (m) of still water over the floor
     outside the block; ``top_margin``: height of the domain box above the tank (default: the
-    block's height); ``snap``: round sizes to the lattice instead of refusing them.
+    block's height); ``snap``: round sizes to the lattice instead of refusing them; ``bed``: a
+    floor that is not flat, ``bed(x, y) -> height (m) above the floor`` (numpy-vectorised, y = 0 in
+    2D), e.g. a beach: each column's top is the lattice face nearest the bed at its centre (a
+    terrace, as the city's ground is on its DEM), and its boundary particles mirror their mDBC
+    ghosts across the plane of the bed's slope at the column (the ``ground`` rule of
+    :mod:`solvers.sph.walls`; the slope by central differences over one spacing).
     """
     obstacles = list(obstacles or []) + ([obstacle] if obstacle is not None else [])
     if dim not in (2, 3):
@@ -173,9 +178,13 @@ def tank_case(dim: int, interior: tuple, fluid_box: tuple, dx: float, hdx: float
                 ktop[a_lo[1] + L:a_hi[1] + L, ix0:ix1], a_hi[-1])
         else:
             ktop[0, ix0:ix1] = np.maximum(ktop[0, ix0:ix1], a_hi[-1])
-    kmin = boundary_levels(ktop, L)
     col_x = lo[0] + (np.arange(nx) - L + 0.5) * dx
     col_y = lo[1] + (np.arange(ny) - L + 0.5) * dx if dim == 3 else np.zeros(1)
+    sloped = np.zeros((ny, nx), bool)
+    grad = (np.zeros((ny, nx)), np.zeros((ny, nx)))
+    if bed is not None:
+        ktop, sloped, grad = _bed_columns(bed, ktop, col_x, col_y, L, n_in, dim, dx, case)
+    kmin = boundary_levels(ktop, L)
     nb_col = np.maximum(ktop - kmin, 0)
     jj, ii = np.nonzero(nb_col)
     reps = nb_col[jj, ii]
@@ -186,7 +195,9 @@ def tank_case(dim: int, interior: tuple, fluid_box: tuple, dx: float, hdx: float
     bk = start + offs
     bx, by = col_x[bi], col_y[bj]
     bz = lo[2] + (bk + 0.5) * dx
-    wall, area = heightfield_walls(lo[2] + ktop * dx, col_x[0], col_y[0], dx, bi, bj, bz, dim)
+    wall, area = heightfield_walls(lo[2] + ktop * dx, col_x[0], col_y[0], dx, bi, bj, bz, dim,
+                                   ground=sloped[bj, bi] if bed is not None else None,
+                                   gradient=grad if bed is not None else None)
     # bodies: obstacle columns, then the walls (x walls take the corners), then the floor
     body = np.full(bj.size, FLOOR, np.int32)
     in_x = (bi >= L) & (bi < L + n_in[0])
@@ -285,6 +296,33 @@ def tank_case(dim: int, interior: tuple, fluid_box: tuple, dx: float, hdx: float
     return arrays, attrs
 
 
+def _bed_columns(bed, ktop, col_x, col_y, L, n_in, dim, dx, case):
+    """Column tops of the interior raised to the bed (nearest lattice face), the columns whose bed
+    slopes, and the bed's gradient (de/dx, de/dy) at every column (central differences over dx)."""
+    ny, nx = ktop.shape
+    X, Y = np.meshgrid(col_x, col_y)
+    e = np.asarray(bed(X, Y), float)
+    if e.shape != X.shape or not np.all(np.isfinite(e)):
+        raise ValueError(f"{case}: bed(x, y) must give a finite height for every column, got "
+                         f"shape {e.shape} for {X.shape}")
+    inner = np.zeros((ny, nx), bool)
+    iy0 = L if dim == 3 else 0
+    inner[iy0:iy0 + (n_in[1] if dim == 3 else 1), L:L + n_in[0]] = True
+    k_bed = np.rint(e / dx).astype(np.int64)
+    if np.any(k_bed[inner] < 0) or np.any(k_bed[inner] >= n_in[2]):
+        raise ValueError(f"{case}: the bed must lie between the floor and the top of the tank "
+                         f"(0 to {n_in[2] * dx:g} m); it spans {e[inner].min():g} to "
+                         f"{e[inner].max():g} m")
+    ktop = np.where(inner, np.maximum(ktop, k_bed), ktop)
+    h = 0.5 * dx
+    gx = (np.asarray(bed(X + h, Y), float) - np.asarray(bed(X - h, Y), float)) / dx
+    gy = ((np.asarray(bed(X, Y + h), float) - np.asarray(bed(X, Y - h), float)) / dx
+          if dim == 3 else np.zeros_like(gx))
+    gx, gy = np.where(inner, gx, 0.0), np.where(inner, gy, 0.0)
+    sloped = inner & ((gx != 0.0) | (gy != 0.0))
+    return ktop, sloped, (gx, gy)
+
+
 def hydrostatic_tank_2d(width=0.2, depth=0.1, dx=0.005, hdx=1.3, wall_height=None):
     """2D tank of still water (x-z plane): analytic p = rho0 g (H - z); the walls rise to
     ``wall_height`` (default: 1.5 H, up to the next lattice face)."""
@@ -329,6 +367,95 @@ def flume_2d(length=4.0, depth=0.5, dx=0.025, hdx=1.3, layers=4, wall_height=Non
     if c0 is not None:
         attrs["c0"] = float(c0)
     return arrays, attrs
+
+
+def beach_flume_2d(depth=0.2, dx=0.01, slope_cot=19.85, toe=None, rise=0.5, hdx=1.3, layers=4,
+                   c0=None, terraced=False, case="beach_flume_2d"):
+    """2D flume of still water ``depth`` (d) deep ending in a plane beach of slope 1:``slope_cot``
+    (Synolakis 1987: 1:19.85): an inflow line ``layers`` spacings from the left wall (attribute
+    ``inflow_x``), a flat bed for ``toe`` (default 2 d) after it, then the beach up to ``rise`` x d
+    above the still water, where the right wall stands.
+
+    The beach is a plane of boundary particles: ``L`` layers parallel to it, at (m + 1/2) dx below
+    it, dx apart along it, from the toe up (wall vector: (m + 1/2) dx along its normal; area: dx
+    along the normal on the first layer), with the lattice floor ending at the toe; fluid particles
+    of the lattice stand at least dx/2 above the plane. A run-up of a few spacings is resolved so.
+    With ``terraced=True`` the beach is instead the terraced heightfield a DEM gives (``bed`` of
+    :func:`tank_case`, as the city's ground is): its steps of dx every ``slope_cot`` spacings are
+    what a thin run-up climbs there.
+
+    Attributes: ``beach_toe_x`` (m), ``beach_slope_cot``, ``shoreline_x`` (the still-water
+    shoreline of the plane, toe + d cot(beta)), ``beach`` (``plane`` | ``terraced``), with those of
+    :func:`flume_2d` but no outflow (``outflow_x`` NaN)."""
+    d = float(depth)
+    if not (d > 0 and dx > 0 and slope_cot > 0 and rise > 0):
+        raise ValueError(f"{case}: depth {depth}, dx {dx}, slope_cot {slope_cot} and rise {rise} "
+                         "must be positive")
+    if abs(d / dx - round(d / dx)) > 1e-6 * max(1.0, d / dx):
+        raise ValueError(f"{case}: depth {d:g} m is not a whole number of spacings dx = {dx:g} m "
+                         f"-- fix: dx = {d / max(round(d / dx), 1):.6g} m")
+    x_in = layers * dx
+    x_toe = x_in + (2.0 * d if toe is None else float(toe))
+    top_bed = (1.0 + rise) * d
+    length = dx * math.ceil((x_toe + slope_cot * top_bed) / dx - 1e-9)
+    wall = dx * math.ceil((top_bed + 0.5 * d) / dx - 1e-9)
+
+    def bed(x, y=None):
+        return np.clip((np.asarray(x, float) - x_toe) / slope_cot, 0.0, top_bed)
+
+    interior = ((0.0, 0.0, 0.0), (length, 0.0, wall))
+    water = ((0.0, 0.0, 0.0), (length, 0.0, d))
+    if terraced:
+        arrays, attrs = tank_case(2, interior, water, dx, hdx, case=case, bed=bed)
+    else:
+        arrays, attrs = tank_case(2, interior, water, dx, hdx, case=case)
+        arrays = _plane_beach(arrays, attrs, x_toe, slope_cot, top_bed, length, d)
+        attrs["c0"] = estimate_c0(arrays)
+    attrs.update({"inflow_x": x_in, "outflow_x": math.nan, "flume_layers": layers,
+                  "still_level": d, "beach_toe_x": x_toe, "beach_slope_cot": float(slope_cot),
+                  "shoreline_x": x_toe + slope_cot * d,
+                  "beach": "terraced" if terraced else "plane"})
+    if c0 is not None:
+        attrs["c0"] = float(c0)
+    return arrays, attrs
+
+
+def _plane_beach(arrays, attrs, x_toe, slope_cot, top_bed, length, still):
+    """Replace the lattice floor beyond the toe of a 2D tank by a plane beach of boundary particles
+    (:func:`beach_flume_2d`) and drop the fluid within dx/2 of it or below it."""
+    dx, L, rho0 = float(attrs["dx"]), int(attrs["boundary_layers"]), float(attrs["rho0"])
+    c0 = float(attrs["c0"])
+    x, z, kind = arrays["x"], arrays["z"], arrays["kind"]
+    tan_b = 1.0 / slope_cot
+    cos_b = slope_cot / math.hypot(1.0, slope_cot)
+    sin_b = tan_b * cos_b
+    n = np.array([-sin_b, cos_b])              # the plane's normal, into the fluid
+    bed = np.clip((x - x_toe) * tan_b, 0.0, top_bed)
+    above = (z - bed) * cos_b                  # distance above the plane (beyond the toe)
+    beyond = (x > x_toe) & (x < length)
+    drop_f = (kind == 0) & beyond & (above < 0.5 * dx * (1 - 1e-9))
+    drop_b = (kind == 1) & beyond & (arrays["building_id"] == FLOOR)
+    keep = ~(drop_f | drop_b)
+    # the plane's layers, from the toe to where it meets the right wall's top
+    s_len = (top_bed * slope_cot) / cos_b
+    s = (np.arange(int(math.floor(s_len / dx))) + 0.5) * dx
+    m = np.arange(L) + 0.5
+    S, M = np.meshgrid(s, m)
+    S, M = S.ravel(), M.ravel()
+    bx = x_toe + S * cos_b - M * dx * n[0]
+    bz = S * sin_b - M * dx * n[1]
+    ok = bx < length                              # the right wall's columns take over beyond
+    bx, bz, M = bx[ok], bz[ok], M[ok]
+    nb = bx.size
+    first = M < 1.0
+    rho_b = hydrostatic_rho(bz, still, rho0, c0)
+    new = {"x": bx, "y": np.zeros(nb), "z": bz, "vx": np.zeros(nb), "vy": np.zeros(nb),
+           "vz": np.zeros(nb), "kind": np.ones(nb, np.int8), "rho": rho_b, "mass": rho_b * dx ** 2,
+           "wall_x": M * dx * n[0], "wall_y": np.zeros(nb), "wall_z": M * dx * n[1],
+           "area_x": np.where(first, dx * n[0], 0.0), "area_y": np.zeros(nb),
+           "area_z": np.where(first, dx * n[1], 0.0),
+           "building_id": np.full(nb, FLOOR, np.int32)}
+    return {k: np.concatenate([v[keep], new[k].astype(v.dtype)]) for k, v in arrays.items()}
 
 
 def flume_open_boundaries(attrs, forcing: dict, outflow: bool = True) -> dict:

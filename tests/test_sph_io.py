@@ -158,6 +158,10 @@ def test_input_validation(small_dam, tmp_path):
         Simulation.from_arrays(bad, attrs, SPHParams())
     with pytest.raises(ValueError, match="density_diffusion"):
         SPHParams(density_diffusion="foo")
+    with pytest.raises(ValueError, match=r"shifting=-1.0 is out of range: it must be in \[0, 10\]"):
+        SPHParams(shifting=-1.0)
+    with pytest.raises(ValueError, match=r"cfl=0 is out of range: it must be in \(0, 1\]"):
+        SPHParams(cfl=0)
     assert main(["run", str(tmp_path / "missing.nc"), "--out", str(tmp_path / "m"),
                  "--end-time", "1", "--quiet"]) == 2
 

@@ -160,17 +160,23 @@ class SPHParams:
         if self.mdbc_extrapolation not in MDBC_EXTRAPOLATION:
             raise ValueError(f"mdbc_extrapolation={self.mdbc_extrapolation!r}: choose one of "
                              f"{list(MDBC_EXTRAPOLATION)}")
-        checks = {"gamma": self.gamma > 0, "nu": self.nu >= 0, "xsph_eps": 0 <= self.xsph_eps <= 1,
-                  "alpha": self.alpha >= 0, "wall_viscosity": self.wall_viscosity >= 0,
-                  "riemann_limiter": self.riemann_limiter >= 0,
-                  "shifting": 0 <= self.shifting <= 10,
-                  "shifting_tfs": self.shifting_tfs is None or 0 <= self.shifting_tfs < 3,
-                  "delta": self.delta >= 0, "cfl": 0 < self.cfl <= 1,
-                  "force_coef": 0 < self.force_coef <= 1, "visc_coef": 0 < self.visc_coef <= 1,
-                  "reach": self.reach in (1, 2, 3), "skin": 0 < self.skin <= 1}
-        for k, ok in checks.items():
+        checks = {"gamma": (self.gamma > 0, "> 0"), "nu": (self.nu >= 0, ">= 0"),
+                  "xsph_eps": (0 <= self.xsph_eps <= 1, "in [0, 1]"),
+                  "alpha": (self.alpha >= 0, ">= 0"),
+                  "wall_viscosity": (self.wall_viscosity >= 0, ">= 0"),
+                  "riemann_limiter": (self.riemann_limiter >= 0, ">= 0"),
+                  "shifting": (0 <= self.shifting <= 10, "in [0, 10]"),
+                  "shifting_tfs": (self.shifting_tfs is None or 0 <= self.shifting_tfs < 3,
+                                   "in [0, 3) (and below the dimension)"),
+                  "delta": (self.delta >= 0, ">= 0"), "cfl": (0 < self.cfl <= 1, "in (0, 1]"),
+                  "force_coef": (0 < self.force_coef <= 1, "in (0, 1]"),
+                  "visc_coef": (0 < self.visc_coef <= 1, "in (0, 1]"),
+                  "reach": (self.reach in (1, 2, 3), "1, 2 or 3"),
+                  "skin": (0 < self.skin <= 1, "in (0, 1]")}
+        for k, (ok, allowed) in checks.items():
             if not ok:
-                raise ValueError(f"SPH option {k}={getattr(self, k)!r} is out of range")
+                raise ValueError(f"SPH option {k}={getattr(self, k)!r} is out of range: it must "
+                                 f"be {allowed}")
         if self.dt is not None and not self.dt > 0:
             raise ValueError(f"SPH option dt={self.dt!r} must be positive")
         if self.c0 is not None and not self.c0 > 0:

@@ -181,6 +181,24 @@ def test_mdbc_skips_only_the_boundary_particles_no_fluid_can_reach():
     assert not all(np.array_equal(a, b) for a, b in zip(before, fluid_rates()))
 
 
+def _beach_with_fluid(a, at, xb, fluid):
+    """The boundary particles of beach arrays ``a`` within 0.1 m of x = ``xb`` with the fluid
+    particles ``fluid`` ([n, 3]: x, z, rho; the beach's particle mass), their mDBC densities set."""
+    near = (a["kind"] == 1) & (np.abs(a["x"] - xb) < 0.1)
+    arrays = {k: v[near] for k, v in a.items()}
+    nf = fluid.shape[0]
+    extra = {"x": fluid[:, 0], "z": fluid[:, 1], "rho": fluid[:, 2],
+             "mass": np.full(nf, 0.10001135976430325),   # a hydrostatic particle of the run
+             "kind": np.zeros(nf, np.int8), "building_id": np.full(nf, -1, np.int32)}
+    arrays = {k: np.concatenate([v, extra.get(k, np.zeros(nf)).astype(v.dtype)])
+              for k, v in arrays.items()}
+    sim = Simulation.from_arrays(arrays, at, SPHParams(boundary="mdbc"))
+    sim.use_threads(1)
+    sim._sort()
+    sim._set_boundary()
+    return sim.state
+
+
 def test_mdbc_does_not_trust_a_barely_determined_ghost_at_a_film_tip():
     """At the tip of the still water's film on a 1:19.85 beach (d/dx = 20) the ghost of a second-
     layer boundary particle sees four fluid particles (densities 944-1113 kg/m3, taken from a run
@@ -189,24 +207,33 @@ def test_mdbc_does_not_trust_a_barely_determined_ghost_at_a_film_tip():
     The ghost takes the Shepard value instead (956 kg/m3; boundary densities not below rho0)."""
     a, at = cases.beach_flume_2d(depth=0.2, dx=0.01)
     xb, zb = 4.2209608082054295, 0.17545759263864455
-    near = (a["kind"] == 1) & (np.abs(a["x"] - xb) < 0.1)
     fluid = np.array([[4.193502961606923, 0.19461718447252765, 1000.9396500127189],
                       [4.201296553967831, 0.19651744698525347, 977.5563585781217],
                       [4.2135368132086946, 0.19926623870497445, 945.5470073588168],
                       [4.21989406125176, 0.19944938237028775, 943.54855185154],
                       [4.230089173304423, 0.19336293074166963, 1112.6065950447628]])
-    arrays = {k: v[near] for k, v in a.items()}
-    nf = fluid.shape[0]
-    extra = {"x": fluid[:, 0], "z": fluid[:, 1], "rho": fluid[:, 2],
-             "mass": np.full(nf, 0.10001135976430325), "kind": np.zeros(nf, np.int8),
-             "building_id": np.full(nf, -1, np.int32)}
-    arrays = {k: np.concatenate([v, extra.get(k, np.zeros(nf)).astype(v.dtype)])
-              for k, v in arrays.items()}
-    sim = Simulation.from_arrays(arrays, at, SPHParams(boundary="mdbc"))
-    sim.use_threads(1)
-    sim._sort()
-    sim._set_boundary()
-    s = sim.state
+    s = _beach_with_fluid(a, at, xb, fluid)
     i = np.flatnonzero((s.kind == 1) & (np.abs(s.x - xb) < 1e-12) & (np.abs(s.z - zb) < 1e-12))
     assert i.size == 1
     assert s.rho[i[0]] == 1000.0          # max(Shepard 956, rho0), not 1539
+
+
+def test_mdbc_gradient_extrapolation_gives_way_to_the_hydrostatic_one_beyond_the_range():
+    """The same beach (d/dx = 20), a second-layer boundary particle under a film with a splash
+    particle at 704 kg/m3 above it (the state a run stopped in): the ghost's first-order value (890
+    kg/m3) lies within its neighbours' range, but its gradient carries it to 1564 kg/m3 at the
+    particle, three spacings away. The hydrostatic extrapolation takes over: p(rho_g) plus the
+    head, floored at rho0."""
+    a, at = cases.beach_flume_2d(depth=0.2, dx=0.01)
+    xb, zb = 4.161036801371212, 0.1724387509845278
+    fluid = np.array([[4.123490771653879, 0.19557902901169333, 998.9759470765758],
+                      [4.134070148867035, 0.1954454290407041, 1000.9302760750818],
+                      [4.143174575255994, 0.19462320801094862, 999.4589355655822],
+                      [4.156185542687108, 0.19734865476043173, 991.1448909464219],
+                      [4.159462021592744, 0.19848769485256723, 975.7933923216883],
+                      [4.186239743703158, 0.1962552539041205, 998.0783621637896],
+                      [4.191013525886293, 0.19629402846149793, 1013.2638293275838],
+                      [4.167810696695384, 0.21212543442591117, 703.8356242944163]])
+    s = _beach_with_fluid(a, at, xb, fluid)
+    i = np.flatnonzero((s.kind == 1) & (np.abs(s.x - xb) < 1e-12) & (np.abs(s.z - zb) < 1e-12))
+    assert i.size == 1 and s.rho[i[0]] == 1000.0

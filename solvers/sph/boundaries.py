@@ -23,7 +23,10 @@
           that range each side: at the tip of a film on a beach four neighbours give a solve
           that passes the determinant test and returns 800 kg/m^3 from neighbours of 944-1113,
           extrapolated to 1540 at the boundary particle) takes the Shepard value
-          ``sum m W / sum V W``, not below rho0; a ghost with no fluid within 2h,
+          ``sum m W / sum V W``, not below rho0. A gradient extrapolation that leaves that range
+          (widened again by the hydrostatic change over the mirror distance) gives way to the
+          hydrostatic one (a splash particle at 704 kg/m^3 above a film gave a gradient that
+          carried 890 at the ghost to 1564 at a second-layer particle); a ghost with no fluid within 2h,
           or a boundary particle with none within (2 + skin/2) h of itself (whose density no
           fluid particle can read before the next update), gives rho0. Boundary velocities stay
           zero; the boundary density is set once per step (at t^n, as DualSPHysics does by
@@ -253,14 +256,12 @@ def mdbc_target(i, x, y, z, rho, mass, kind, pid, slot, wall, cell_start, fluid_
         return True, max(C.rho0, rho_min), 0
     shepard = A[0, nd] / phi
     ok = False
+    # a first-order value far outside the densities it interpolates is the noise of a barely
+    # determined system (a thin film: four neighbours in 2D), not the field
+    pad = MDBC_RANGE_PAD * (rho_hi - rho_lo) + 1e-9 * C.rho0
     if phi >= MDBC_MIN_KERNEL_SUM:
         det = P.gauss_solve(A, nd)
-        ok = det >= MDBC_MIN_DETERMINANT
-        if ok:
-            # a first-order value far outside the densities it interpolates is the noise of a
-            # barely determined system (a thin film: four neighbours in 2D), not the field
-            pad = MDBC_RANGE_PAD * (rho_hi - rho_lo) + 1e-9 * C.rho0
-            ok = rho_lo - pad <= A[0, nd] <= rho_hi + pad
+        ok = det >= MDBC_MIN_DETERMINANT and rho_lo - pad <= A[0, nd] <= rho_hi + pad
     if not ok:
         return True, max(shepard, C.rho0, rho_min), 1
     rho_g = A[0, nd]
@@ -269,12 +270,18 @@ def mdbc_target(i, x, y, z, rho, mass, kind, pid, slot, wall, cell_start, fluid_
         dgrad = -2.0 * (A[1, nd] * wx + A[2, nd] * wz) * inv_h
     else:
         dgrad = -2.0 * (A[1, nd] * wx + A[2, nd] * wy + A[3, nd] * wz) * inv_h
+    # the hydrostatic head from the ghost to the particle, x_b - x_g = -2 wall
+    head = -2.0 * C.rho0 * (C.gx * wx + C.gy * wy + C.gz * wz)
     if extrapolation == 0:
         rb = rho_g + dgrad
-    else:
-        pg = P.tait_pressure(rho_g, C.inv_rho0, C.b_coef, C.gamma)
-        pb = pg - 2.0 * C.rho0 * (C.gx * wx + C.gy * wy + C.gz * wz)
-        rb = P.tait_density(pb, C.rho0, C.b_coef, C.gamma)
+        # a gradient that carries the density beyond the ghost's neighbours' range (widened as
+        # above and by the hydrostatic change over the mirror distance, dp / c0^2) is the noise of
+        # a thin film's one-sided sums: the hydrostatic extrapolation takes over
+        pad_b = pad + abs(head) * C.rho0 / (C.gamma * C.b_coef)
+        if rho_lo - pad_b <= rb <= rho_hi + pad_b:
+            return True, max(rb, rho_min), 0
+    pb = P.tait_pressure(rho_g, C.inv_rho0, C.b_coef, C.gamma) + head
+    rb = P.tait_density(pb, C.rho0, C.b_coef, C.gamma)
     return True, max(rb, rho_min), 0
 
 

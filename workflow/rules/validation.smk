@@ -131,6 +131,30 @@ rule validate_solitary:
         "--resolution {params.cfg[resolution]} --threads {threads} > {log:q} 2>&1"
 
 
+rule validate_runup:
+    """Run-up of non-breaking solitary waves on a 1:19.85 beach (issue 16) against Synolakis' (1987)
+    run-up law R/d = 2.831 sqrt(cot beta) (H/d)^(5/4), target within 10 %."""
+    output:
+        metrics=os.path.join(VALIDATION, "runup", "metrics.json"),
+        figure=os.path.join(VALIDATION, "runup", "runup.png"),
+    log:
+        os.path.join("logs", "validation", "validate_runup.log"),
+    benchmark:
+        os.path.join("benchmarks", "out", "validation", "validate_runup.tsv")
+    params:
+        out=lambda wc, output: os.path.dirname(output.metrics),
+        cfg=VAL["runup"],
+        heights=" ".join(str(h) for h in VAL["runup"]["heights"]),
+        variants=" ".join(f"--variant {v}" for v in VAL["runup"]["variants"]),
+    threads: VAL["threads"]
+    conda:
+        CONDA_ENV
+    shell:
+        "NUMBA_NUM_THREADS=1 nice -n 10 python -m scripts.validate_runup --out {params.out:q} "
+        "--depth {params.cfg[depth]} --heights {params.heights} --resolution "
+        "{params.cfg[resolution]} {params.variants} --threads 1 --jobs {threads} > {log:q} 2>&1"
+
+
 rule validate_seaside_far_field:
     """The far field (ANUGA, as rule far_field runs it) over the Seaside OSU basin (Park et al. 2013,
     NTHMP currents benchmark 4) against the basin gauges WG3/WG4 and the town gauges B1-B9."""
@@ -182,4 +206,5 @@ rule validation:
                wallcase=("lobovsky", "buchner")),
         rules.validate_force_convergence.output,
         rules.validate_solitary.output,
+        rules.validate_runup.output,
         rules.validate_seaside_far_field.output,

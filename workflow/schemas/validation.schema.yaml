@@ -56,6 +56,16 @@ properties:
           depth: {type: number, exclusiveMinimum: 0, default: 0.25, description: "still-water depth d (m)"}
           height: {type: number, exclusiveMinimum: 0, maximum: 0.6, default: 0.2, description: "wave height H / d"}
           resolution: {type: integer, minimum: 5, default: 10, description: "d / dx (10: about 3,500 particles, ~2 min per variant on 1 core; 20: about 15,000)"}
+      runup:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: "run-up of non-breaking solitary waves on a 1:19.85 beach against Synolakis' (1987) run-up law (scripts/validate_runup.py)"
+        properties:
+          depth: {type: number, exclusiveMinimum: 0, default: 0.2, description: "still-water depth d (m)"}
+          heights: {type: array, items: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 0.0296}, minItems: 1, default: [0.01, 0.0185, 0.028], description: "wave heights H / d, below the breaking limit 0.818 cot(beta)^(-10/9) = 0.0296"}
+          resolution: {type: integer, minimum: 10, default: 20, description: "d / dx (20: about 6,800 particles, ~10 min per height and variant on 1 core)"}
+          variants: {type: array, items: {type: string}, minItems: 1, default: ["default", "default-adami", "default-dbc"], description: "solver variants (scripts/_validation.py VARIANTS)"}
       force_convergence:
         type: object
         additionalProperties: false

@@ -199,41 +199,39 @@ def _beach_with_fluid(a, at, xb, fluid):
     return sim.state
 
 
-def test_mdbc_does_not_trust_a_barely_determined_ghost_at_a_film_tip():
-    """At the tip of the still water's film on a 1:19.85 beach (d/dx = 20) the ghost of a second-
-    layer boundary particle sees four fluid particles (densities 944-1113 kg/m3, taken from a run
-    that stopped there): their first-order solve passes the determinant test but gives 798 kg/m3 at
-    the ghost and 1539 kg/m3 extrapolated to the particle, which then pushed the film off the beach.
-    The ghost takes the Shepard value instead (956 kg/m3; boundary densities not below rho0)."""
+# States that runs on a 1:19.85 beach (d/dx = 20) stopped in: a boundary particle (x, z) of the
+# second layer under the still water's film tip and the fluid around it (x, z, rho; the run's mass).
+FILM_TIP = {
+    # four fluid neighbours at the ghost (944-1113 kg/m3): their first-order solve passes the
+    # determinant test but gives 798 kg/m3 at the ghost, 1539 kg/m3 extrapolated to the particle
+    "barely determined ghost": ((4.2209608082054295, 0.17545759263864455), [
+        [4.193502961606923, 0.19461718447252765, 1000.9396500127189],
+        [4.201296553967831, 0.19651744698525347, 977.5563585781217],
+        [4.2135368132086946, 0.19926623870497445, 945.5470073588168],
+        [4.21989406125176, 0.19944938237028775, 943.54855185154],
+        [4.230089173304423, 0.19336293074166963, 1112.6065950447628]]),
+    # a splash particle at 704 kg/m3 above the film: the ghost's value (890 kg/m3) lies within its
+    # neighbours' range, but its gradient carries it to 1564 kg/m3 three spacings away
+    "gradient beyond the range": ((4.161036801371212, 0.1724387509845278), [
+        [4.123490771653879, 0.19557902901169333, 998.9759470765758],
+        [4.134070148867035, 0.1954454290407041, 1000.9302760750818],
+        [4.143174575255994, 0.19462320801094862, 999.4589355655822],
+        [4.156185542687108, 0.19734865476043173, 991.1448909464219],
+        [4.159462021592744, 0.19848769485256723, 975.7933923216883],
+        [4.186239743703158, 0.1962552539041205, 998.0783621637896],
+        [4.191013525886293, 0.19629402846149793, 1013.2638293275838],
+        [4.167810696695384, 0.21212543442591117, 703.8356242944163]]),
+}
+
+
+@pytest.mark.parametrize("state", sorted(FILM_TIP))
+def test_mdbc_does_not_trust_the_sums_of_a_film_tip(state):
+    """mDBC at the tip of a film on a beach (:data:`FILM_TIP`, densities that threw the film off
+    the beach and stopped the runs): a ghost value outside its neighbours' range takes the Shepard
+    value, a gradient extrapolation beyond it the hydrostatic one; here both floored at rho0."""
+    (xb, zb), fluid = FILM_TIP[state]
     a, at = cases.beach_flume_2d(depth=0.2, dx=0.01)
-    xb, zb = 4.2209608082054295, 0.17545759263864455
-    fluid = np.array([[4.193502961606923, 0.19461718447252765, 1000.9396500127189],
-                      [4.201296553967831, 0.19651744698525347, 977.5563585781217],
-                      [4.2135368132086946, 0.19926623870497445, 945.5470073588168],
-                      [4.21989406125176, 0.19944938237028775, 943.54855185154],
-                      [4.230089173304423, 0.19336293074166963, 1112.6065950447628]])
-    s = _beach_with_fluid(a, at, xb, fluid)
+    s = _beach_with_fluid(a, at, xb, np.asarray(fluid))
     i = np.flatnonzero((s.kind == 1) & (np.abs(s.x - xb) < 1e-12) & (np.abs(s.z - zb) < 1e-12))
     assert i.size == 1
-    assert s.rho[i[0]] == 1000.0          # max(Shepard 956, rho0), not 1539
-
-
-def test_mdbc_gradient_extrapolation_gives_way_to_the_hydrostatic_one_beyond_the_range():
-    """The same beach (d/dx = 20), a second-layer boundary particle under a film with a splash
-    particle at 704 kg/m3 above it (the state a run stopped in): the ghost's first-order value (890
-    kg/m3) lies within its neighbours' range, but its gradient carries it to 1564 kg/m3 at the
-    particle, three spacings away. The hydrostatic extrapolation takes over: p(rho_g) plus the
-    head, floored at rho0."""
-    a, at = cases.beach_flume_2d(depth=0.2, dx=0.01)
-    xb, zb = 4.161036801371212, 0.1724387509845278
-    fluid = np.array([[4.123490771653879, 0.19557902901169333, 998.9759470765758],
-                      [4.134070148867035, 0.1954454290407041, 1000.9302760750818],
-                      [4.143174575255994, 0.19462320801094862, 999.4589355655822],
-                      [4.156185542687108, 0.19734865476043173, 991.1448909464219],
-                      [4.159462021592744, 0.19848769485256723, 975.7933923216883],
-                      [4.186239743703158, 0.1962552539041205, 998.0783621637896],
-                      [4.191013525886293, 0.19629402846149793, 1013.2638293275838],
-                      [4.167810696695384, 0.21212543442591117, 703.8356242944163]])
-    s = _beach_with_fluid(a, at, xb, fluid)
-    i = np.flatnonzero((s.kind == 1) & (np.abs(s.x - xb) < 1e-12) & (np.abs(s.z - zb) < 1e-12))
-    assert i.size == 1 and s.rho[i[0]] == 1000.0
+    assert s.rho[i[0]] == 1000.0          # not 1539 / 1564

@@ -19,14 +19,17 @@
           the hydrostatic gradient, ``p_b = p(rho_g) + rho0 g . (x_b - x_g)`` (``hydrostatic``,
           DualSPHysics' mDBC2 and Adami et al. 2012). A ghost that few fluid particles reach
           (kernel sum ``sum V W < 0.1``, spray), whose matrix is near singular, or whose
-          first-order density leaves the range of its fluid neighbours' densities (widened by half
-          that range each side: at the tip of a film on a beach four neighbours give a solve
-          that passes the determinant test and returns 800 kg/m^3 from neighbours of 944-1113,
-          extrapolated to 1540 at the boundary particle) takes the Shepard value
-          ``sum m W / sum V W``, not below rho0. A gradient extrapolation that leaves that range
-          (widened again by the hydrostatic change over the mirror distance) gives way to the
-          hydrostatic one (a splash particle at 704 kg/m^3 above a film gave a gradient that
-          carried 890 at the ghost to 1564 at a second-layer particle); a ghost with no fluid within 2h,
+          first-order density leaves the range of its fluid neighbours' densities widened by that
+          range on each side, takes the Shepard value ``sum m W / sum V W``, not below rho0; a
+          gradient extrapolation that leaves the same bracket, widened again by the hydrostatic
+          change over the mirror distance, gives way to the hydrostatic one. Why: at the tip of
+          a film on a beach four neighbours (944-1113 kg/m^3) gave a solve that passed the
+          determinant test, 798 kg/m^3 at the ghost and 1539 extrapolated to a second-layer
+          particle; a splash particle at 704 kg/m^3 above a film gave a gradient that carried 890
+          at the ghost to 1564; either threw the film off the beach. A bracket of half the range
+          caught them too but also moved the 2D dam breaks' wall-pressure plateaus (Lobovsky P4
+          -23 -> -29 %, Buchner P1 -19 -> -29 %); the full range leaves them within 3 points.
+          A ghost with no fluid within 2h,
           or a boundary particle with none within (2 + skin/2) h of itself (whose density no
           fluid particle can read before the next update), gives rho0. Boundary velocities stay
           zero; the boundary density is set once per step (at t^n, as DualSPHysics does by
@@ -64,8 +67,9 @@ MDBC_MIN_KERNEL_SUM = 0.1
 # determinant of the (h-scaled) correction matrix below which the first-order solve is not trusted
 MDBC_MIN_DETERMINANT = 1e-3
 # a ghost's first-order density outside the range of its fluid neighbours' densities widened by
-# this share of that range on either side is not trusted (Shepard instead)
-MDBC_RANGE_PAD = 0.5
+# this share of that range on either side is not trusted (Shepard instead); the same bracket,
+# widened by the hydrostatic change over the mirror distance, bounds the gradient extrapolation
+MDBC_RANGE_PAD = 1.0
 BLOCK = 64
 
 
@@ -139,7 +143,8 @@ def mdbc_target(i, x, y, z, rho, mass, kind, pid, slot, wall, cell_start, fluid_
                 ncx, ncy, ncz, ox, oy, oz, inv_cs, reach, C, is2d, extrapolation, rho_min, A):
     """The mDBC density of boundary particle ``i`` (module docstring): ``(changed, rho_b,
     fallback)``; ``changed`` is False for a particle without a wall point (its density is left),
-    ``fallback`` 1 when the ghost took the Shepard value. ``A``: a 4 x 5 scratch matrix (the CPU
+    ``fallback`` 1 when the ghost took the Shepard value or the hydrostatic extrapolation stood in
+    for the gradient. ``A``: a 4 x 5 scratch matrix (the CPU
     loop's per block, a GPU thread's local array). Shared by both backends' loops."""
     s = slot[pid[i]]
     if s < 0:
@@ -282,7 +287,7 @@ def mdbc_target(i, x, y, z, rho, mass, kind, pid, slot, wall, cell_start, fluid_
             return True, max(rb, rho_min), 0
     pb = P.tait_pressure(rho_g, C.inv_rho0, C.b_coef, C.gamma) + head
     rb = P.tait_density(pb, C.rho0, C.b_coef, C.gamma)
-    return True, max(rb, rho_min), 0
+    return True, max(rb, rho_min), 1 if extrapolation == 0 else 0
 
 
 @njit(cache=True, parallel=True, fastmath=FASTMATH)

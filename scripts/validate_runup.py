@@ -194,6 +194,8 @@ def main(argv=None) -> int:
     ap.add_argument("--threads", type=int, default=1, help="threads per solver run")
     ap.add_argument("--jobs", type=int, default=1, help="solver runs at once")
     ap.add_argument("--extra", default="", help="more solver options for every variant (studies)")
+    ap.add_argument("--end-time", type=float, default=None,
+                    help="simulated time (s; default: past the maximum run-up, end_time())")
     a = ap.parse_args(argv)
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -221,7 +223,7 @@ def main(argv=None) -> int:
             rd = out / v / f"H{hd:g}"
             rd.mkdir(parents=True, exist_ok=True)
             (rd / "open_boundaries.json").write_text(json.dumps(spec, indent=1))
-            t_end = end_time(d, H, attrs)
+            t_end = a.end_time if a.end_time else end_time(d, H, attrs)
             args = ["--open-boundaries", str(rd / "open_boundaries.json"), "--no-vtk",
                     "--probes", str(gauges), "--probe-interval", repr(0.05 * math.sqrt(d / G)),
                     "--frame-interval", repr(math.sqrt(d / G) / FRAMES_PER_DEPTH_TIME),

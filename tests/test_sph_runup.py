@@ -76,3 +76,23 @@ def test_runup_law_and_breaking_limit():
     assert runup_law(0.0185) == pytest.approx(2.831 * math.sqrt(19.85) * 0.0185 ** 1.25)
     assert runup_law(0.0185) == pytest.approx(0.0861, abs=5e-5)
     assert breaking_limit() == pytest.approx(0.0296, abs=5e-5)
+
+
+def test_runup_validation_end_to_end_still_shoreline_before_the_wave(tmp_path):
+    """The validation's whole path (particle file, inflow, frames, shoreline, metrics, figure) on a
+    coarse beach (d/dx = 10) for the first 1.5 s, before the wave's front (1 % of H at the line at
+    t = 0, crest 2.9 s later) reaches the shoreline: the shoreline stays within 0.05 d in height of
+    its start (the still film's tip moves a few spacings along the beach)."""
+    import json
+
+    from scripts import validate_runup
+
+    out = tmp_path / "runup"
+    assert validate_runup.main(["--out", str(out), "--resolution", "10", "--heights", "0.028",
+                                "--variant", "default", "--end-time", "1.5"]) == 0
+    m = json.loads((out / "metrics.json").read_text())["default"]["0.028"]
+    assert m["status"] == "completed" and (out / "runup.png").stat().st_size > 10_000
+    assert len(m["t"]) > 20 and max(abs(r) for r in m["R_over_d_t"]) < 0.05
+    assert abs(m["mass_balance_rel"]) < 1e-9
+    with pytest.raises(SystemExit):
+        validate_runup.main(["--out", str(out), "--heights", "0.04"])   # a breaking wave

@@ -4,14 +4,15 @@ The flume (:func:`solvers.sph.cases.beach_flume_2d`) holds still water ``d`` dee
 1:19.85 beach (Synolakis 1987, J. Fluid Mech. 185, 523-545: the Caltech experiments); the inflow
 at its left end is driven by the analytic solitary wave of height ``H``
 (:class:`~solvers.sph.open_boundaries.SolitaryForcing`), two depths before the toe. The run-up law
-of the paper (its asymptotic result, eq. 33, for non-breaking waves),
+of the paper (its asymptotic result for non-breaking waves on a plane beach),
 
     R / d = 2.831 sqrt(cot beta) (H / d)^(5/4),
 
 is the target for three heights below the paper's breaking limit H / d = 0.818 (cot beta)^(-10/9)
 (0.0296 on this beach): H / d = 0.01, 0.0185 (the NTHMP benchmark's canonical case) and 0.028.
-The laboratory run-ups of non-breaking waves lie within about 10 % of the law (the paper's
-Fig. 11), which is the target here.
+The target, within 10 % of the law, is about the scatter of the paper's laboratory run-ups of
+non-breaking waves about it; the shoreline measure below resolves the run-up to a particle along
+the beach (dx / cot beta in height, 1 / 57 of the law's R at H/d = 0.028 and d/dx = 20).
 
 The shoreline is measured from the run's frames: the most landward fluid particle of the water
 body (sorted along the flume from the toe, the first gap of more than ``GAP`` spacings ends it:
@@ -57,7 +58,7 @@ log = logging.getLogger("validate_runup")
 
 
 def runup_law(H_over_d: float, slope_cot: float = SLOPE_COT) -> float:
-    """R / d of Synolakis (1987), eq. 33: 2.831 sqrt(cot beta) (H / d)^(5/4)."""
+    """R / d of Synolakis (1987)'s run-up law: 2.831 sqrt(cot beta) (H / d)^(5/4)."""
     return 2.831 * math.sqrt(slope_cot) * H_over_d ** 1.25
 
 
@@ -237,7 +238,7 @@ def main(argv=None) -> int:
     metrics = {"depth": d, "resolution": a.resolution, "slope_cot": SLOPE_COT,
                "beach": attrs["beach"], "heights": list(a.heights), "extra": a.extra,
                "breaking_limit_H_over_d": limit,
-               "targets": {"R_rel_err": TARGET, "law": "Synolakis (1987) eq. 33"}}
+               "targets": {"R_rel_err": TARGET, "law": "Synolakis (1987): R/d = 2.831 sqrt(cot beta) (H/d)^(5/4)"}}
     for v, hd, rd, _, _ in jobs:
         m = evaluate(rd, attrs, hd)
         metrics.setdefault(v, {})[f"{hd:g}"] = m

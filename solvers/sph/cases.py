@@ -391,9 +391,7 @@ def beach_flume_2d(depth=0.2, dx=0.01, slope_cot=19.85, toe=None, rise=0.5, hdx=
     if not (d > 0 and dx > 0 and slope_cot > 0 and rise > 0):
         raise ValueError(f"{case}: depth {depth}, dx {dx}, slope_cot {slope_cot} and rise {rise} "
                          "must be positive")
-    if abs(d / dx - round(d / dx)) > 1e-6 * max(1.0, d / dx):
-        raise ValueError(f"{case}: depth {d:g} m is not a whole number of spacings dx = {dx:g} m "
-                         f"-- fix: dx = {d / max(round(d / dx), 1):.6g} m")
+    # a depth off the lattice is refused by tank_case (the water block's top), naming the fix
     x_in = layers * dx
     x_toe = x_in + (2.0 * d if toe is None else float(toe))
     top_bed = (1.0 + rise) * d

@@ -100,7 +100,7 @@ class _Lattice:
 def tank_case(dim: int, interior: tuple, fluid_box: tuple, dx: float, hdx: float = 1.3,
               rho0: float = 1000.0, obstacle: tuple | None = None, case: str = "tank",
               top_margin: float | None = None, obstacles: list | None = None, wet_bed: float = 0.0,
-              snap: bool = False, bed=None):
+              snap: bool = False, bed=None, c0: float | None = None):
     """Open-topped rectangular tank with walls and floor of boundary particles (module docstring).
 
     ``interior = (lo, hi)``: inner faces of the tank (3-vectors, m; y ignored in 2D); ``fluid_box``:
@@ -113,6 +113,9 @@ def tank_case(dim: int, interior: tuple, fluid_box: tuple, dx: float, hdx: float
     terrace, as the city's ground is on its DEM), and its boundary particles mirror their mDBC
     ghosts across the plane of the bed's slope at the column (the ``ground`` rule of
     :mod:`solvers.sph.walls`; the slope by central differences over one spacing).
+    ``fluid_box=None``: a dry tank, filled by an inflow (then ``c0``, m/s, must be given: no water
+    to estimate it from); ``c0``: the sound speed, default 10 x the largest speed of the water
+    (:func:`~solvers.sph.params.estimate_c0`).
     """
     obstacles = list(obstacles or []) + ([obstacle] if obstacle is not None else [])
     if dim not in (2, 3):
@@ -134,7 +137,10 @@ def tank_case(dim: int, interior: tuple, fluid_box: tuple, dx: float, hdx: float
             raise ValueError(f"{case}: the tank interior is empty along {names[a]}")
     fl = np.zeros(3, np.int64)
     fh = np.zeros(3, np.int64)
-    for a in axes:
+    if fluid_box is None and not (c0 and c0 > 0):
+        raise ValueError(f"{case}: a dry tank (no water block) needs its sound speed -- fix: give "
+                         "c0 (m/s), 10 x the largest speed the inflow's water reaches")
+    for a in axes if fluid_box is not None else ():
         fl[a] = face(fluid_box[0][a], a, "water block")
         fh[a] = face(fluid_box[1][a], a, "water block")
         if not 0 <= fl[a] < fh[a] <= n_in[a]:
@@ -235,7 +241,7 @@ def tank_case(dim: int, interior: tuple, fluid_box: tuple, dx: float, hdx: float
         "kind": np.concatenate([np.zeros(n_f, np.int8), np.ones(n_b, np.int8)]),
         "rho": np.full(n_f + n_b, rho0), "mass": zeros.copy(),
     }
-    c0 = estimate_c0(arrays)
+    c0 = float(c0) if c0 else estimate_c0(arrays)
     # boundary particles under a water surface start hydrostatic (their column's water, or none)
     surf_b = np.full(n_b, -np.inf)
     blo = lo + np.asarray([fl[0], fl[1], 0]) * dx
@@ -244,7 +250,8 @@ def tank_case(dim: int, interior: tuple, fluid_box: tuple, dx: float, hdx: float
     near = (bx > blo[0] - wall_w - 1e-9) & (bx < bhi[0] + wall_w + 1e-9)
     if dim == 3:
         near &= (by > blo[1] - wall_w - 1e-9) & (by < bhi[1] + wall_w + 1e-9)
-    surf_b[near] = lo[2] + fh[2] * dx
+    if fluid_box is not None:
+        surf_b[near] = lo[2] + fh[2] * dx
     if n_bed:
         surf_b = np.maximum(surf_b, lo[2] + n_bed * dx)
     rho = np.concatenate([hydrostatic_rho(fz, surface_f, rho0, c0),
@@ -262,7 +269,7 @@ def tank_case(dim: int, interior: tuple, fluid_box: tuple, dx: float, hdx: float
     if dim == 2:
         hi[1] = 0.0
     block_h = float(fh[2] * dx)
-    margin = top_margin if top_margin is not None else block_h
+    margin = top_margin if top_margin is not None else (block_h or float(n_in[2] * dx))
     dmin = lo - (L + 1) * dx
     dmax = hi + (L + 1) * dx
     dmax[2] = hi[2] + margin

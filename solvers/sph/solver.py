@@ -182,8 +182,13 @@ class Simulation:
 
         arrays, attrs = read_particle_file(path)
         params = params or SPHParams()
-        est = estimate_c0(arrays, attrs.get("gravity", [0.0, 0.0, -9.81]))
+        dry = not np.any(np.asarray(arrays["kind"]) == K.FLUID)
+        # a dry domain, filled by an inflow, has no water to estimate c0 from: the file's c0 holds
+        est = None if dry else estimate_c0(arrays, attrs.get("gravity", [0.0, 0.0, -9.81]))
         if c0_auto:
+            if dry:
+                raise ValueError(f"{path}: no fluid particles to estimate c0 from (a dry domain an "
+                                 "inflow fills) -- fix: give --c0, or the c0 of the particle file")
             params.c0 = est
         walls = WallTable.from_arrays(arrays, arrays["kind"])
         state = ParticleState.from_arrays(arrays, copy=False)
@@ -191,10 +196,10 @@ class Simulation:
         sim = cls(state, attrs, params, domain=domain, source=str(path), walls=walls,
                   open_boundaries=open_boundaries)
         log.info("%s: %d particles (%d fluid), dim=%d, dx=%g m, h=%g m, c0=%g m/s "
-                 "(file %g, 10 x estimated max speed %g)", path, state.n,
+                 "(file %g, 10 x estimated max speed %s)", path, state.n,
                  int(np.count_nonzero(state.kind == K.FLUID)), sim.dim, sim.dx, sim.h, sim.c0,
-                 float(attrs["c0"]), est)
-        if sim.c0 < 0.999 * est:
+                 float(attrs["c0"]), "none: no water yet" if est is None else f"{est:g}")
+        if est is not None and sim.c0 < 0.999 * est:
             log.warning("c0=%g m/s is below 10 x the estimated maximum speed (%g m/s): expect density "
                         "errors above 1%%", sim.c0, est)
         return sim

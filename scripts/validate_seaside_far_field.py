@@ -135,6 +135,9 @@ def _run(a) -> dict:
     ground = town.ground
     wpts = np.array([[wx - x0, wy - y0] for wx, wy in WAVE_GAUGES.values()])
     basin = Stations(dom, wpts)
+    line_pts = getattr(a, "line", None)
+    line = Stations(dom, np.asarray(line_pts, float) - [x0, y0]) if line_pts is not None else None
+    lrows = []
     wrows = []
     rows = []
     t0 = time.monotonic()
@@ -146,6 +149,9 @@ def _run(a) -> dict:
         u = xm * h / (h * h + 1e-4 ** 2)
         rows.append([float(t), *h, *u])
         wrows.append(basin.read()[0] - STILL)
+        if line is not None:
+            lst, lxm, _ = line.read()
+            lrows.append((lst, lxm))
     wall = time.monotonic() - t0
     r = np.array(rows)
     model = {g: {"t": r[:, 0], "h": r[:, 1 + k], "u": r[:, 1 + len(GAUGES) + k]}
@@ -193,7 +199,15 @@ def _run(a) -> dict:
                  gm["peak_u_measured"], 100 * gm["peak_u_rel_err"], gm["peak_M_model"],
                  gm["peak_M_measured"], 100 * gm["peak_M_rel_err"], gm["arrival_model_s"],
                  gm["arrival_measured_s"])
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=1))
+    if line is not None:
+        # the series along the nested model's edge (scripts/validate_seaside.py): stage and the
+        # depth-averaged x velocity, desingularised as at the gauges
+        st_l = np.array([s_ for s_, _ in lrows])
+        h_l = np.maximum(st_l - line.ground, 0.0)
+        u_l = np.array([m_ for _, m_ in lrows]) * h_l / (h_l * h_l + 1e-4 ** 2)
+        metrics["line"] = {"t": r[:, 0], "ground": line.ground, "stage": st_l, "u": u_l}
+    (out / "metrics.json").write_text(json.dumps({k: v for k, v in metrics.items() if k != "line"},
+                                                 indent=1))
     np.savetxt(out / "series.csv", r, delimiter=",", header="time," + ",".join(
         [f"h_{g}" for g in GAUGES] + [f"u_{g}" for g in GAUGES]), comments="")
     plot(out, model)

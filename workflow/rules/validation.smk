@@ -175,6 +175,30 @@ rule validate_seaside_far_field:
         "--threads {threads} > {log:q} 2>&1"
 
 
+rule validate_seaside:
+    """The Seaside OSU benchmark nested (issue 16): the far field (ANUGA) over the basin, its level
+    and velocity along x = 31.2 m driving the inflow of a 3D SPH strip of the town; depth, speed and
+    momentum flux at B1, B4, B6, B9 against the measurements (Park et al. 2013)."""
+    output:
+        metrics=os.path.join(VALIDATION, "seaside", "metrics.json"),
+        figure=os.path.join(VALIDATION, "seaside", "seaside.png"),
+    log:
+        os.path.join("logs", "validation", "validate_seaside.log"),
+    benchmark:
+        os.path.join("benchmarks", "out", "validation", "validate_seaside.tsv")
+    params:
+        out=lambda wc, output: os.path.dirname(output.metrics),
+        cfg=VAL["seaside"],
+        y=" ".join(str(v) for v in VAL["seaside"]["y_range"]),
+    threads: VAL["threads"]
+    conda:
+        CONDA_ENV
+    shell:
+        "NUMBA_NUM_THREADS={threads} nice -n 10 python -m scripts.validate_seaside --out "
+        "{params.out:q} --dx {params.cfg[dx]} --y-range {params.y} --end-time "
+        "{params.cfg[end_time]} --variant {params.cfg[variant]} --threads {threads} > {log:q} 2>&1"
+
+
 rule validate_force_convergence:
     """The force on the SPHERIC box at the spacings of validation.force_convergence.dx: the change
     between successive resolutions must shrink."""
@@ -208,3 +232,4 @@ rule validation:
         rules.validate_solitary.output,
         rules.validate_runup.output,
         rules.validate_seaside_far_field.output,
+        rules.validate_seaside.output,

@@ -66,6 +66,16 @@ properties:
           heights: {type: array, items: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 0.0296}, minItems: 1, default: [0.01, 0.0185, 0.028], description: "wave heights H / d, below the breaking limit 0.818 cot(beta)^(-10/9) = 0.0296"}
           resolution: {type: integer, minimum: 10, default: 20, description: "d / dx (20: about 6,800 particles, ~10 min per height and variant on 1 core)"}
           variants: {type: array, items: {type: string}, minItems: 1, default: ["default", "default-adami", "default-dbc"], description: "solver variants (scripts/_validation.py VARIANTS)"}
+      seaside:
+        type: object
+        additionalProperties: false
+        default: {}
+        description: "the Seaside OSU benchmark nested: the ANUGA far field drives the inflow of a 3D SPH strip of the town around gauges B1-B9 (Park et al. 2013; scripts/validate_seaside.py)"
+        properties:
+          dx: {type: number, exclusiveMinimum: 0, default: 0.05, description: "SPH spacing (m); 0.05: about 65,000 boundary particles and up to ~40,000 fluid, ~30-40 min on 2 cores"}
+          y_range: {type: array, items: {type: number}, minItems: 2, maxItems: 2, default: [-1.6, 0.6], description: "the SPH strip's extent across the basin (m, basin coordinates)"}
+          end_time: {type: number, exclusiveMinimum: 0, default: 32.0, description: "basin time (s) the SPH run ends at: the first wave at B1-B9"}
+          variant: {type: string, default: "default", description: "solver variant (scripts/_validation.py VARIANTS)"}
       force_convergence:
         type: object
         additionalProperties: false

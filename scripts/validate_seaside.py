@@ -189,15 +189,18 @@ def write_series_csv(path: Path, rows, provenance: str) -> None:
     tmp.replace(path)
 
 
-def peaks(t, h, u, t_end) -> dict:
-    """Peaks of h, u_x and M = h u_x^2 over t <= t_end (NaN read as dry), and the arrival."""
+def peaks(t, h, u, t_end, M=None) -> dict:
+    """Peaks of h, u_x and the momentum flux M over t <= t_end (NaN read as dry), and the arrival
+    (depth first above 5 mm). ``M``: a measured series of it (the benchmark's, from the raw
+    signals); default h u_x^2 of the series given."""
     t = np.asarray(t, float)
     w = t <= t_end + 1e-9
     h = np.nan_to_num(np.asarray(h, float))[w]
     u = np.nan_to_num(np.asarray(u, float))[w]
+    m = h * u * u if M is None else np.nan_to_num(np.asarray(M, float))[w]
     wet = np.flatnonzero(h > ARRIVAL_DEPTH)
     return {"h": float(h.max()) if h.size else math.nan, "u": float(u.max()) if u.size else math.nan,
-            "M": float((h * u * u).max()) if h.size else math.nan,
+            "M": float(m.max()) if m.size else math.nan,
             "arrival": float(t[w][wet[0]]) if wet.size else math.nan}
 
 
@@ -216,7 +219,7 @@ def compare(model: dict, t_end: float) -> dict:
     out = {}
     for g in FF.GAUGES:
         obs = FF.measured(g)
-        po = peaks(obs["t"], obs["h"], obs["u"], t_end)
+        po = peaks(obs["t"], obs["h"], obs["u"], t_end, obs["M"])
         pm = peaks(model[g]["t"], model[g]["h"], model[g]["u"], t_end)
         m = {}
         for q in ("h", "u", "M"):
@@ -255,8 +258,7 @@ def plot(out: Path, far: dict, sph: dict, t_start: float, t_end: float, snapshot
             ax = fig.add_subplot(gs[j, k])
             for src, style, name in ((obs, "k-", "Park et al. 2013"), (far[g], "C0-", "ANUGA (2D)"),
                                      (sph[g], "C3-", "SPH (3D, nested)")):
-                val = (np.nan_to_num(src["h"]) * np.nan_to_num(src["u"]) ** 2 if q == "M"
-                       else src[q])
+                val = src[q] if q in src else np.nan_to_num(src["h"]) * np.nan_to_num(src["u"]) ** 2
                 ax.plot(src["t"], val, style, lw=0.9, label=name)
             ax.set_xlim(t_start, t_end)
             if k == 0:
@@ -321,6 +323,8 @@ def main(argv=None) -> int:
     ap.add_argument("--variant", default="default", choices=sorted(VARIANTS))
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--extra", default="", help="more solver options (studies)")
+    ap.add_argument("--evaluate-only", action="store_true",
+                    help="evaluate and plot the SPH run already in OUT/sph (no new run)")
     ap.add_argument("--far-field-only", action="store_true",
                     help="run the far field and write the boundary series, not the SPH model")
     a = ap.parse_args(argv)
@@ -384,10 +388,11 @@ def main(argv=None) -> int:
     t_sph = a.end_time - t0
     log.info("SPH strip: %d particles (%d boundary), dx = %g m, c0 = %.1f m/s, %.2f s of flow",
              arrays["x"].size, int((arrays["kind"] == 1).sum()), a.dx, c0, t_sph)
-    rc = run_cli(part, run_dir, t_sph, ["--open-boundaries", str(out / "open_boundaries.json"),
-                                        "--no-vtk", "--probes", str(probes), "--probe-interval",
-                                        "0.02", "--frame-interval", "0.5", *VARIANTS[a.variant],
-                                        *a.extra.split()], a.threads, allow_failure=True)
+    solver_args = ["--open-boundaries", str(out / "open_boundaries.json"), "--no-vtk", "--probes",
+                   str(probes), "--probe-interval", "0.02", "--frame-interval", "0.5",
+                   *VARIANTS[a.variant], *a.extra.split()]
+    rc = 0 if a.evaluate_only else run_cli(part, run_dir, t_sph, solver_args, a.threads,
+                                           allow_failure=True)
     if not (run_dir / "run_info.json").exists():
         log.error("the SPH run did not start: see %s", run_dir / "run.log")
         return 1
@@ -395,11 +400,27 @@ def main(argv=None) -> int:
     sph = sph_gauges(run_dir, t0)
     ffs = _far_series(out / "far_field" / "series.csv")
     far = {g: {"t": ffs["t"], "h": ffs[f"h_{g}"], "u": ffs[f"u_{g}"]} for g in FF.GAUGES}
+    from solvers.sph.output import read_csv_table
+
+    diag = read_csv_table(run_dir / "diagnostics.csv")
     metrics["sph"] = {"status": info["status"], "steps": info["steps"], "wall_s": info["wall_s"],
-                      "particles": int(arrays["x"].size), "c0": c0,
+                      "boundary_particles": int(arrays["x"].size),
+                      "fluid_particles_max": int(np.max(np.asarray(diag["n_fluid"]))),
+                      "entered": int(np.asarray(diag["entered"])[-1]),
+                      "left": int(np.asarray(diag["left"])[-1]), "c0": c0,
                       "mass_balance_rel": info.get("mass_balance_rel"),
                       "ground_at_gauges_m": grounds, "gauges": compare(sph, a.end_time)}
     metrics["far_field"]["gauges_first_wave"] = compare(far, a.end_time)
+    # the inflow's check: the volume the far field carries into the strip across the line (inflow
+    # only) against the volume the SPH inflow created (entered), per metre of line
+    width = y_range[1] - y_range[0]
+    q_in = np.maximum(depth * u_line, 0.0).mean(axis=1)
+    vol_far = float(np.trapezoid(q_in, np.asarray(line["t"])[keep]))
+    vol_sph = metrics["sph"]["entered"] * a.dx ** 3 / width
+    metrics["inflow_volume_per_width_m2"] = {"far_field": vol_far, "sph_entered": vol_sph,
+                                             "rel_err": vol_sph / vol_far - 1.0}
+    log.info("volume in across the line per metre: SPH %.4f m2, far field %.4f m2 (%+.1f %%)",
+             vol_sph, vol_far, 100 * (vol_sph / vol_far - 1.0))
     for g in FF.GAUGES:
         s, f = metrics["sph"]["gauges"][g], metrics["far_field"]["gauges_first_wave"][g]
         log.info("%s: h %.3f (ANUGA %.3f, measured %.3f) m; u %.2f (%.2f, %.2f) m/s; M %.3f (%.3f, "

@@ -338,6 +338,14 @@ def main(argv=None) -> int:
         if not (y_range[0] + 2 * a.dx <= pos[g][1] <= y_range[1] - 2 * a.dx):
             ap.error(f"--y-range {y_range}: gauge {g} at y = {pos[g][1]:g} m lies outside the strip "
                      "(or within 2 dx of its side) -- fix: a wider strip")
+    # the strip must fit the lattice: say so before the far field runs (minutes), not after
+    for what, length in (("x", X_RANGE[1] - X_RANGE[0]), ("y", y_range[1] - y_range[0]),
+                         ("z", TOP - FLOOR)):
+        n = length / a.dx
+        if not (a.dx > 0 and abs(n - round(n)) < 1e-6 and round(n) > 0):
+            ap.error(f"--dx {a.dx:g}: the strip's {length:g} m along {what} is not a whole number "
+                     f"of spacings ({n:.4g}) -- fix: a dx that divides {X_RANGE[1] - X_RANGE[0]:g}, "
+                     f"{TOP - FLOOR:g} m and the --y-range width (e.g. 0.05, 0.025 m)")
     x_in = a.x_inflow if a.x_inflow is not None else X_RANGE[0] + INFLOW_LAYERS * a.dx
     stations = line_stations(x_in, y_range, a.station_spacing)
 

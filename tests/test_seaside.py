@@ -127,3 +127,13 @@ def test_the_far_field_is_reused_only_with_the_same_settings(tmp_path, monkeypat
     assert len(calls) == 1 and np.array_equal(ff["line"]["stage"], line["stage"])
     V.far_field(tmp_path, stations, SimpleNamespace(**{**vars(a), "cell": 0.1}))
     assert len(calls) == 2                                      # another mesh: a new run
+
+
+def test_a_spacing_off_the_strip_is_refused_before_the_far_field_runs(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(V.FF, "run", lambda a: pytest.fail("the far field ran"))
+    with pytest.raises(SystemExit):
+        V.main(["--out", str(tmp_path), "--dx", "0.047"])
+    assert "not a whole number of spacings" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        V.main(["--out", str(tmp_path), "--y-range", "-1.6", "-1.0"])
+    assert "gauge B1" in capsys.readouterr().err

@@ -109,21 +109,17 @@ def build_case(dx: float, y_range: tuple, c0: float, bed: RasterBed | None = Non
     hi = (X_RANGE[1], y_range[1], TOP)
     arrays, attrs = cases.tank_case(3, (lo, hi), None, dx, bed=lambda X, Y: bed(X, Y) - FLOOR,
                                     c0=c0, top_margin=0.3, case="seaside_town")
-    attrs["case"] = "seaside_town"
     attrs["inflow_x"] = X_RANGE[0] + INFLOW_LAYERS * dx
     attrs["still_level"] = FF.STILL
     return arrays, attrs, bed
 
 
-def ground_top(bed: RasterBed, x: float, y: float, dx: float) -> float:
+def ground_top(bed: RasterBed, x: float, y: float, dx: float, y0: float) -> float:
     """The SPH ground at (x, y): the lattice face nearest the column's mean raster elevation (the
-    column of :func:`solvers.sph.cases.tank_case`)."""
+    column of :func:`solvers.sph.cases.tank_case`, whose lattice starts at (X_RANGE[0], ``y0``))."""
     x_c = X_RANGE[0] + (math.floor((x - X_RANGE[0]) / dx) + 0.5) * dx
-    y_c = Y0 + (math.floor((y - Y0) / dx) + 0.5) * dx
+    y_c = y0 + (math.floor((y - y0) / dx) + 0.5) * dx
     return FLOOR + dx * round((float(bed(x_c, y_c)) - FLOOR) / dx)
-
-
-Y0 = 0.0  # set by main(): the strip's southern edge, the lattice origin in y
 
 
 def line_stations(x: float, y_range: tuple, spacing: float) -> np.ndarray:
@@ -304,7 +300,6 @@ def snapshot_at(run_dir: Path, t0: float, t_basin: float):
 
 
 def main(argv=None) -> int:
-    global Y0
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--out", default="results/validation/seaside")
     ap.add_argument("--dx", type=float, default=0.05, help="SPH particle spacing (m)")
@@ -332,7 +327,6 @@ def main(argv=None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     _logging(out / "validate_seaside.log")
     y_range = tuple(a.y_range)
-    Y0 = y_range[0]
     pos = FF.gauge_positions()
     for g in FF.GAUGES:
         if not (y_range[0] + 2 * a.dx <= pos[g][1] <= y_range[1] - 2 * a.dx):
@@ -387,7 +381,7 @@ def main(argv=None) -> int:
                         "forcing": {"type": "timeseries", "file": series_path.name}}]}
     (out / "open_boundaries.json").write_text(json.dumps(spec, indent=1))
     probes = out / "gauges.csv"
-    grounds = {g: ground_top(bed, pos[g][0], pos[g][1], a.dx) for g in FF.GAUGES}
+    grounds = {g: ground_top(bed, pos[g][0], pos[g][1], a.dx, y_range[0]) for g in FF.GAUGES}
     probes.write_text("name,quantity,x,y,z\n" + "".join(
         f"{g}_h,height,{pos[g][0]:.6g},{pos[g][1]:.6g},{grounds[g]:.6g}\n"
         f"{g}_u,velocity,{pos[g][0]:.6g},{pos[g][1]:.6g},{grounds[g] + a.dx:.6g}\n"

@@ -95,6 +95,13 @@ def bathymetry(cell: float):
     return x, y[::-1], zb[::-1]
 
 
+def depth_velocity(stage, xmom, ground):
+    """(depth h, x velocity u) at stations from ANUGA's stage and x momentum: h = max(stage -
+    ground, 0), u = xmom h / (h^2 + 1e-8), desingularised where the station is dry."""
+    h = np.maximum(np.asarray(stage) - ground, 0.0)
+    return h, np.asarray(xmom) * h / (h * h + 1e-4 ** 2)
+
+
 def run(a) -> dict:
     from scripts.far_field import anuga_threads
 
@@ -145,8 +152,7 @@ def _run(a) -> dict:
              dom.number_of_elements, a.cell, a.end_time)
     for t in dom.evolve(yieldstep=a.output_interval, finaltime=a.end_time):
         st, xm, _ = town.read()
-        h = np.maximum(st - ground, 0.0)
-        u = xm * h / (h * h + 1e-4 ** 2)
+        h, u = depth_velocity(st, xm, ground)
         rows.append([float(t), *h, *u])
         wrows.append(basin.read()[0] - STILL)
         if line is not None:
@@ -203,8 +209,7 @@ def _run(a) -> dict:
         # the series along the nested model's edge (scripts/validate_seaside.py): stage and the
         # depth-averaged x velocity, desingularised as at the gauges
         st_l = np.array([s_ for s_, _ in lrows])
-        h_l = np.maximum(st_l - line.ground, 0.0)
-        u_l = np.array([m_ for _, m_ in lrows]) * h_l / (h_l * h_l + 1e-4 ** 2)
+        _, u_l = depth_velocity(st_l, np.array([m_ for _, m_ in lrows]), line.ground)
         metrics["line"] = {"t": r[:, 0], "ground": line.ground, "stage": st_l, "u": u_l}
     (out / "metrics.json").write_text(json.dumps({k: v for k, v in metrics.items() if k != "line"},
                                                  indent=1))

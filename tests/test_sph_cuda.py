@@ -127,6 +127,18 @@ def test_rates_match_cpu_with_the_wall_normal_viscosity():
     _assert_close(on, _rates(gpu), 1e-12, "wall-normal viscosity")
 
 
+def test_rates_match_cpu_with_the_wall_friction():
+    """The bed shear of --wall-friction (the same pass over the wall neighbours, with the wall
+    normal) in both backends' rate loops, with the wall-normal viscosity as a user would pair it."""
+    cpu, gpu = _pair(*_dam(), cpu_steps=20, wall_viscosity_direction="normal", wall_friction=0.01)
+    off = _rates(Simulation(ParticleState.from_arrays(cpu.state.arrays(), pid=cpu.state.pid),
+                            cpu.attrs, SPHParams(wall_viscosity_direction="normal"),
+                            walls=cpu.walls))
+    on = _rates(cpu)
+    assert np.abs(on["ax"] - off["ax"]).max() > 1e-4 * 9.81   # the shear acts on this state
+    _assert_close(on, _rates(gpu), 1e-12, "wall friction")
+
+
 def test_rates_match_cpu_with_particle_shifting():
     """The shift (the concentration gradient over every neighbour, in the transport velocity) in
     both backends' rate loops."""

@@ -232,3 +232,51 @@ def test_particle_shifting_by_hand():
     with pytest.raises(ValueError, match="shifting_tfs"):
         P.rate_constants(H, 2, 20.0, 1000.0, (0, 0, -9.81), 1e-6, 0.0, 0.02, 2, 0.1, 7.0,
                          shifting=2.0, shifting_tfs=2.0)
+
+
+def test_wall_friction_by_hand():
+    """The bed shear of wall_friction_pair on one pair: -C_f sigma / delta (m_b / rho_b) W/sigma
+    |v_t| v_t, v_t the relative velocity less its part along the wall's normal; nothing from a
+    wall particle without a normal. delta, the kernel's first moment about a plane on the lattice,
+    tends to the continuum's (31/140 h in 3D, 5/(7 pi) h in 2D, here by quadrature of its
+    definition int_0^2h s Wbar(s) ds) as dx -> 0, and is some 20 % below it at h = 1.3 dx."""
+    cf, c0 = 0.003, 20.0
+    C = P.rate_constants(H, 3, c0, 1000.0, (0, 0, -9.81), 0.0, 0.0, 0.0, 0, 0.1, 7.0,
+                         wall_friction=cf, dx=H / 1.3)
+    C0 = P.rate_constants(H, 3, c0, 1000.0, (0, 0, -9.81), 0.0, 0.0, 0.0, 0, 0.1, 7.0)
+    assert C.wall_pass == 1.0 and C0.wall_pass == 0.0 and C0.cf_w == 0.0
+    for dim, want in ((3, 31 / 140), (2, 5 / (7 * math.pi))):
+        # Wbar(s) = the kernel integrated over a plane at distance s (3D: 2 pi int_s^2h W r dr;
+        # 2D: the line integral 2 int_0^.. W(sqrt(s^2 + t^2)) dt), then int_0^2h s Wbar(s) ds
+        sig = P.kernel_sigma(1.0, dim)
+        s = np.linspace(0.0, 2.0, 4001)
+        t = np.linspace(0.0, 2.0, 4001)
+        w = np.vectorize(P.cubic_w)
+        if dim == 3:
+            wbar = [2 * np.pi * np.trapezoid(sig * w(t[t >= si]) * t[t >= si], t[t >= si])
+                    if si < 2 else 0.0 for si in s]
+        else:
+            wbar = [2 * np.trapezoid(sig * w(np.sqrt(si * si + t * t)), t) for si in s]
+        assert np.trapezoid(s * np.array(wbar), s) == pytest.approx(want, rel=2e-3)
+        # the lattice's sum tends to the continuum's as dx -> 0 at fixed h
+        assert P.wall_friction_thickness(1.0, 1.0 / 8, dim) == pytest.approx(want, rel=0.01)
+        assert P.wall_friction_thickness(1.0, 1.0 / 1.3, dim) < 0.85 * want
+    delta = P.wall_friction_thickness(H, H / 1.3, 3)
+    assert C.cf_w == pytest.approx(cf * SIGMA3 / delta, rel=1e-14)
+    # a fluid particle 0.6 h above and 0.5 h behind a floor particle, sliding at 2 m/s, sinking
+    n = np.array([0.0, 0.0, 1.0])
+    x_ab = np.array([-0.5 * H, 0.0, 0.6 * H])
+    r2 = float(x_ab @ x_ab)
+    v = np.array([2.0, 0.5, -0.1])
+    m_b, rho_a, rho_b = 2.2e-6, 1002.0, 1001.0
+    vt = v - (v @ n) * n
+    want = -cf * SIGMA3 / delta * (m_b / rho_b) * P.cubic_w(math.sqrt(r2) / H) \
+        * np.linalg.norm(vt) * vt
+    got = np.array(P.wall_friction_pair(r2, *v, m_b, rho_b, *n, C))
+    assert np.allclose(got, want, rtol=1e-13, atol=0) and got[0] < 0 and got[2] == 0.0
+    assert P.wall_friction_pair(r2, *v, m_b, rho_b, 0.0, 0.0, 0.0, C) == (0.0, 0.0, 0.0)
+    # the wall-normal terms are off here (alpha 0, no Riemann term): friction alone
+    assert P.wall_normal_pair(*x_ab, r2, *v, m_b, rho_a, rho_b, *n, C) == (0.0, 0.0, 0.0)
+    with pytest.raises(ValueError, match="wall_friction"):
+        from solvers.sph.params import SPHParams
+        SPHParams(wall_friction=-0.01)

@@ -133,6 +133,9 @@ def test_mdbc_refuses_a_particle_file_without_wall_geometry(tmp_path):
     with pytest.raises(ValueError, match="wall-viscosity-direction normal needs the wall normal"):
         Simulation.from_particle_file(path, SPHParams(boundary="dbc",
                                                       wall_viscosity_direction="normal"))
+    with pytest.raises(ValueError, match="wall-friction needs the wall normal.*rebuild the "
+                                         "particle file"):
+        Simulation.from_particle_file(path, SPHParams(boundary="dbc", wall_friction=0.003))
     # a file with the geometry round-trips it
     path = write_particle_file(tmp_path / "new.nc", a, at)
     arrays, _ = read_particle_file(path)
@@ -235,3 +238,41 @@ def test_mdbc_does_not_trust_the_sums_of_a_film_tip(state):
     i = np.flatnonzero((s.kind == 1) & (np.abs(s.x - xb) < 1e-12) & (np.abs(s.z - zb) < 1e-12))
     assert i.size == 1
     assert s.rho[i[0]] == 1000.0          # not 1539 / 1564
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_wall_friction_is_the_drag_law_over_a_floor(dim):
+    """A layer of water sliding at U over the floor of a tank, through the rate loop: the bed shear
+    of --wall-friction C_f on the fluid above the floor (away from the side walls, whose own shear
+    is left out) is rho C_f U^2 per unit floor area (per unit width in 2D), within 2 %: the kernel
+    spreads it over the layers near the floor and delta (physics.wall_friction_thickness) makes
+    the lattice's sum the law's. None along the flow's normal walls; nothing without the option."""
+    dx, U, cf, depth = 0.01, 1.5, 0.004, 0.06
+    lo, hi = (0.0, 0.0, 0.0), (0.4, 0.2, 0.1)
+    arrays, attrs = cases.tank_case(dim, (lo, hi), (lo, (0.4, 0.2, depth)), dx)
+
+    def shear(wall_friction):
+        sim = Simulation.from_arrays(arrays, attrs, SPHParams(alpha=0.0, nu=0.0,
+                                                              wall_friction=wall_friction))
+        s = sim.state
+        s.vx[s.kind == 0] = U
+        sim.backend.from_host(s)
+        sim._sort()
+        sim._set_boundary()
+        sim._evaluate()
+        sim.backend.to_host(s)
+        ws = sim.backend.ws
+        reach = 2.0 * sim.h
+        inner = (s.kind == 0) & (s.x > reach) & (s.x < hi[0] - reach)
+        if dim == 3:
+            inner &= (s.y > reach) & (s.y < hi[1] - reach)
+        # the floor under the columns summed: their number times dx^(dim - 1)
+        area = np.unique(np.floor(np.column_stack([s.x[inner], s.y[inner]]) / dx),
+                         axis=0).shape[0] * dx ** (dim - 1)
+        return (float(np.sum(s.mass[inner] * ws.ax[inner])) / area,
+                float(np.sum(s.mass[inner] * ws.az[inner])) / area)
+
+    fx1, fz1 = shear(cf)
+    fx0, fz0 = shear(0.0)
+    assert (fx1 - fx0) == pytest.approx(-1000.0 * cf * U * U, rel=0.01)
+    assert abs(fz1 - fz0) < 1e-9 * abs(fx1 - fx0)

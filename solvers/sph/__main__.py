@@ -38,6 +38,10 @@ PHYSICS = {  # CLI name -> (SPHParams field, type, help)
                                    "pair (default): fluid-wall artificial viscosity along each "
                                    "pair's line | normal: on the wall-normal velocity only (damps "
                                    "impacts, no numerical friction along walls)"),
+    "--wall-friction": ("wall_friction", float,
+                        "C_f of a quadratic bed-shear law rho C_f |u|^2 on the fluid at walls "
+                        "(Manning's n: C_f = g n^2 / d^(1/3) at depth d; default 0: off; with "
+                        "--wall-viscosity-direction normal the only friction along walls)"),
     "--riemann-limiter": ("riemann_limiter", float,
                           "Riemann dissipation of Zhang, Hu & Adams 2017 with their low-"
                           "dissipation limiter (3 in the paper; default 0: off)"),

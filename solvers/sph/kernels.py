@@ -326,6 +326,13 @@ def compute_rates(x, y, z, vx, vy, vz, rho, pr2, mass, kind, halo, nbx, nby, nbz
                     sax += tx
                     say += ty
                     saz += tz
+                    if C.cf_w != 0.0:
+                        tx, ty, tz = P.wall_friction_pair(
+                            dx * dx + dy * dy + dz * dz, vxi - vx[j], vyi - vy[j], vzi - vz[j],
+                            mass[j], rho[j], nbx[j], nby[j], nbz[j], C)
+                        sax += tx
+                        say += ty
+                        saz += tz
             (ax[i], ay[i], az[i], drho[i], xsx[i], xsy[i],
              xsz[i]) = P.fluid_rates(sax, say, saz, sd, sdd, sxx, sxy, sxz, C)
             if C.shift_ah != 0.0:

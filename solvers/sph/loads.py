@@ -90,6 +90,12 @@ def pair_reaction(rows, nbx, nby, nbz, x, y, z, vx, vy, vz, rho, pr2, mass, kind
                         ax += wx
                         ay += wy
                         az += wz
+                        if C.cf_w != 0.0:
+                            wx, wy, wz = P.wall_friction_pair(r2, dvx, dvy, dvz, mass[j], rho[j],
+                                                              nbx[k], nby[k], nbz[k], C)
+                            ax += wx
+                            ay += wy
+                            az += wz
                     R[k, 0] -= wa * mass[a] * ax
                     R[k, 1] -= wa * mass[a] * ay
                     R[k, 2] -= wa * mass[a] * az

@@ -124,6 +124,7 @@ class SPHParams:
     wall_viscosity: float = 1.0       # factor on alpha for fluid-wall pairs (0: no numerical wall friction)
     wall_viscosity_direction: str = "pair"  # "pair": along each pair's line | "normal": wall-normal only
     riemann_limiter: float = 0.0      # Riemann dissipation (Zhang, Hu & Adams 2017; 3 = theirs); 0 = off
+    wall_friction: float = 0.0        # C_f of the bed shear rho C_f |u|^2 at walls (physics.wall_friction_pair); 0 = off
     shifting: float = 0.0             # particle shifting coefficient A (Skillen et al. 2013; 2 = DualSPHysics'); 0 = off
     shifting_tfs: float | None = None  # div r below which no shift (free surface); None: 1.5 (2D), 2.75 (3D)
     density_diffusion: str = "fourtakas"  # "none" (the study) | "molteni" | "fourtakas"
@@ -165,6 +166,8 @@ class SPHParams:
                   "alpha": (self.alpha >= 0, ">= 0"),
                   "wall_viscosity": (self.wall_viscosity >= 0, ">= 0"),
                   "riemann_limiter": (self.riemann_limiter >= 0, ">= 0"),
+                  "wall_friction": (0 <= self.wall_friction <= 0.1, "in [0, 0.1] (C_f; Manning's "
+                                    "n = 0.012 at 0.1 m depth is 0.003)"),
                   "shifting": (0 <= self.shifting <= 10, "in [0, 10]"),
                   "shifting_tfs": (self.shifting_tfs is None or 0 <= self.shifting_tfs < 3,
                                    "in [0, 3) (and below the dimension)"),

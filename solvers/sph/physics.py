@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
+import numpy as np
 from numba import njit
 
 FLUID, BOUNDARY = 0, 1
@@ -255,7 +256,8 @@ def wall_normal_pair(dx, dy, dz, r2, vxab, vyab, vzab, m_b, rho_a, rho_b, nbx, n
     """The acceleration of fluid particle a from the wall terms along wall particle b's unit normal
     ``n*b``: :func:`riemann_wall_pi` (``C.riemann`` > 0) and :func:`monaghan_wall_normal_pi`
     (``C.ac_wall_n`` > 0), in the slot of Pi_ab of :func:`momentum_pressure`:
-    ``-m_b Pi_ab grad_a W_ab``. Kept out of :func:`fluid_pair` (whose sum it adds to) so that the
+    ``-m_b Pi_ab grad_a W_ab`` (the bed shear, ``C.cf_w`` > 0, is :func:`wall_friction_pair`).
+    Kept out of :func:`fluid_pair` (whose sum it adds to) so that the
     rate loops read the wall normals in a pass over the wall neighbours only, and the scheme
     without these terms runs the pair loop it had."""
     r = math.sqrt(r2)
@@ -270,6 +272,56 @@ def wall_normal_pair(dx, dy, dz, r2, vxab, vyab, vzab, m_b, rho_a, rho_b, nbx, n
                                          1.0 / ((r2 + C.eta2) * (rho_a + rho_b)))
     c = momentum_pressure(m_f, 0.0, 0.0, pi_ab)
     return c * dx, c * dy, c * dz
+
+
+@njit(inline="always")
+def wall_friction_pair(r2, vxab, vyab, vzab, m_b, rho_b, nbx, nby, nbz, C):
+    """Wall particle b's share of the bed shear on fluid particle a, a quadratic friction law
+    ``tau = rho C_f |u_t| u_t`` (the drag law of shallow-water tsunami models; Manning's n is
+    ``C_f = g n^2 / d^(1/3)`` at depth d) spread over the fluid near the wall with the kernel::
+
+        dv_a/dt += -C_f |v_t| v_t sum_b (m_b / rho_b) W_ab / delta
+
+    ``v_t`` the part of v_ab tangential to the wall (``n*b`` its unit normal), ``C.cf_w`` =
+    C_f sigma / delta, ``delta`` of :func:`wall_friction_thickness`: over a plane wall the fluid's
+    force per unit area is then ``rho C_f |u|^2`` whatever the spacing. The fluid's momentum goes
+    into the wall, which the building loads see as shear. A term of its own beside
+    :func:`wall_normal_pair` (same pass, ``C.wall_pass``), so that the schemes without it run
+    the code they had. Returns ``(a_x, a_y, a_z)`` (m s-2)."""
+    vol_w = m_b / rho_b * cubic_w(math.sqrt(r2) * C.inv_h)
+    vn = vxab * nbx + vyab * nby + vzab * nbz
+    vtx = vxab - vn * nbx
+    vty = vyab - vn * nby
+    vtz = vzab - vn * nbz
+    # |n|^2: 1 for a wall particle with a normal, 0 for one without (no wall face: no shear)
+    f = -C.cf_w * vol_w * (nbx * nbx + nby * nby + nbz * nbz) * math.sqrt(
+        vtx * vtx + vty * vty + vtz * vtz)
+    return f * vtx, f * vty, f * vtz
+
+
+def wall_friction_thickness(h: float, dx: float, dim: int) -> float:
+    """The kernel's first moment about a plane wall on the particle lattice (m): ``delta =
+    dx sum_k sum_b V_b W(x_k - x_b)``, fluid particles at heights (k + 1/2) dx above the wall's
+    face, wall particles at (l + 1/2) dx below it on the same square lattice (spacing ``dx``,
+    smoothing length ``h``). Over a plane wall the sum over a column of fluid of V_a / A sum_b
+    V_b W_ab is delta, so :func:`wall_friction_pair` puts rho C_f |u|^2 on each unit of wall area.
+    The continuum's moment (fluid and wall filling half-spaces), ``pi int_0^2h W r^3 dr = 31/140
+    h`` in 3D and ``2 int_0^2h W r^2 dr = 5/(7 pi) h`` in 2D, is about 20 % larger at h = 1.3 dx:
+    the lattice has no pairs closer than dx across the face, where the kernel weighs most."""
+    sigma = kernel_sigma(h, dim)
+    n = int(math.ceil(2.0 * h / dx)) + 1
+    k = np.arange(-n, n + 1) * dx
+    layers = (np.arange(n) + 0.5) * dx
+    lat = np.meshgrid(k, k, indexing="ij") if dim == 3 else (k, np.zeros_like(k))
+    d2 = (lat[0] ** 2 + lat[1] ** 2).ravel()
+    total = 0.0
+    for za in layers:                       # a fluid layer above the face
+        for zb in layers:                   # a wall layer below it
+            q = np.sqrt(d2 + (za + zb) ** 2) / h
+            t = np.clip(2.0 - q, 0.0, None)
+            w = np.where(q < 1.0, 1.0 - 1.5 * q * q + 0.75 * q ** 3, 0.25 * t ** 3)
+            total += float(w.sum())
+    return dx * dx ** dim * sigma * total
 
 
 @njit(inline="always")
@@ -368,6 +420,7 @@ class RateConstants(NamedTuple):
     shift_ah: float = 0.0    # A h (m), particle shifting (shifting_velocity; 0: off)
     shift_tfs: float = 0.0   # div r below which a particle is not shifted (free surface)
     shift_ramp: float = 0.0  # 1 / (dim - shift_tfs)
+    cf_w: float = 0.0        # C_f sigma / delta (m^-dim-1), the wall friction (wall_friction_pair; 0: off)
 
 
 @njit(inline="always")
@@ -415,7 +468,8 @@ def rate_constants(h: float, dim: int, c0: float, rho0: float, gravity, nu: floa
                    dbc: bool = True, wall_viscosity: float = 1.0,
                    riemann: float = 0.0, skin: float = 1.0,
                    wall_viscosity_direction: str = "pair", shifting: float = 0.0,
-                   shifting_tfs: float | None = None) -> RateConstants:
+                   shifting_tfs: float | None = None, wall_friction: float = 0.0,
+                   dx: float | None = None) -> RateConstants:
     """The record of :class:`RateConstants` for one run (``dd_mode``: 0 none, 1 Molteni, 2 Fourtakas;
     ``dbc``: boundary densities from continuity, False when a wall treatment sets them;
     ``wall_viscosity``: the factor on alpha for fluid-boundary pairs, DualSPHysics' ViscoBoundFactor,
@@ -424,7 +478,10 @@ def rate_constants(h: float, dim: int, c0: float, rho0: float, gravity, nu: floa
     ``riemann``: the limiter of :func:`riemann_pi`, 0 off; ``skin``: the run's cell skin
     (fraction of h; without it the largest allowed, 1, the widest margin); ``shifting``: A of
     :func:`shifting_velocity`, 0 off, with its free-surface threshold ``shifting_tfs`` on div r
-    (None: :data:`SHIFT_TFS` of the dimension))."""
+    (None: :data:`SHIFT_TFS` of the dimension); ``wall_friction``: C_f of
+    :func:`wall_friction_pair`, 0 off, on the particle lattice of spacing ``dx``, needed then)."""
+    if wall_friction != 0.0 and dx is None:
+        raise ValueError("wall_friction needs the particle spacing dx (wall_friction_thickness)")
     tfs = SHIFT_TFS[dim] if shifting_tfs is None else float(shifting_tfs)
     if shifting != 0.0 and not 0.0 <= tfs < dim:
         raise ValueError(f"shifting_tfs={tfs!r}: must lie in [0, {dim}) (div r is {dim} inside "
@@ -441,11 +498,14 @@ def rate_constants(h: float, dim: int, c0: float, rho0: float, gravity, nu: floa
         nu4=4.0 * nu, eps_xsph=xsph_eps, ac=alpha * c0 * h * 2.0,
         ac_wall=0.0 if normal else ac_wall,
         ac_wall_n=ac_wall if normal else 0.0,
-        wall_pass=1.0 if (riemann != 0.0 or (normal and ac_wall != 0.0)) else 0.0,
+        wall_pass=1.0 if (riemann != 0.0 or (normal and ac_wall != 0.0)
+                          or wall_friction != 0.0) else 0.0,
         dd_c=2.0 * delta * h * c0 if dd_mode != 0 else 0.0,
         dd_hyd=rho0 * g / (c0 * c0) if dd_mode == 2 else 0.0,
         rho0=rho0, inv_rho0=1.0 / rho0, b_coef=c0 * c0 * rho0 / gamma, gamma=gamma,
         gx=gx, gy=gy, gz=gz, dbc=1.0 if dbc else 0.0, riemann=float(riemann), c0=float(c0),
         seen2=(2.0 + 0.5 * float(skin)) ** 2,
         shift_ah=float(shifting) * h, shift_tfs=tfs if shifting != 0.0 else 0.0,
-        shift_ramp=1.0 / (dim - tfs) if shifting != 0.0 else 0.0)
+        shift_ramp=1.0 / (dim - tfs) if shifting != 0.0 else 0.0,
+        cf_w=(float(wall_friction) * sigma / wall_friction_thickness(h, dx, dim)
+              if wall_friction != 0.0 else 0.0))

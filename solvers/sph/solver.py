@@ -101,13 +101,18 @@ class Simulation:
                              "every boundary particle (variables wall_x/y/z of the particle-file "
                              f"contract), which this file does not have -- fix: {REBUILD_FIX}; or "
                              "--wall-viscosity-direction pair")
+        if p.wall_friction > 0 and walls is None and np.any(state.kind == K.BOUNDARY):
+            raise ValueError(f"{source}: --wall-friction needs the wall normal of every boundary "
+                             "particle (variables wall_x/y/z of the particle-file contract), which "
+                             f"this file does not have -- fix: {REBUILD_FIX}; or --wall-friction 0")
         self.consts = P.rate_constants(self.h, self.dim, self.c0, self.rho0, self.gravity, p.nu,
                                        p.xsph_eps, p.alpha, self.dd_mode, p.delta, p.gamma,
                                        dbc=self.boundary_mode == BOUNDARY_METHODS["dbc"],
                                        wall_viscosity=p.wall_viscosity,
                                        riemann=p.riemann_limiter, skin=p.skin,
                                        wall_viscosity_direction=p.wall_viscosity_direction,
-                                       shifting=p.shifting, shifting_tfs=p.shifting_tfs)
+                                       shifting=p.shifting, shifting_tfs=p.shifting_tfs,
+                                       wall_friction=p.wall_friction, dx=self.dx)
         self.backend = make_backend(
             p.backend, consts=self.consts, rho0=self.rho0, b_coef=self.b_coef, gamma=p.gamma,
             reach=p.reach, boundary_mode=self.boundary_mode,

@@ -62,6 +62,8 @@ def sph_options(cfg):
             f"--precision {cfg['precision']}",
             f"--checkpoint-minutes {cfg['checkpoint_minutes']}"]
     # only when on: the command lines (and Snakemake's params) of runs without it stay as they were
+    if cfg["wall_friction"]:
+        opts.append(f"--wall-friction {cfg['wall_friction']}")
     if cfg["shifting"]:
         opts.append(f"--shifting {cfg['shifting']}")
         if cfg["shifting_tfs"] is not None:

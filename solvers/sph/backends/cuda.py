@@ -444,6 +444,13 @@ if cuda is not None:
                                 tx += wx
                                 ty += wy
                                 tz += wz
+                                if C.cf_w != 0.0:
+                                    wx, wy, wz = P.wall_friction_pair(
+                                        r2, vxi - vx[j], vyi - vy[j], vzi - vz[j], mass[j],
+                                        rho[j], normal[sj, 0], normal[sj, 1], normal[sj, 2], C)
+                                    tx += wx
+                                    ty += wy
+                                    tz += wz
                         sax += tx
                         say += ty
                         saz += tz

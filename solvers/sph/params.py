@@ -58,6 +58,22 @@ variant ``study-dbc``; figures in solvers/sph/README.md):
                        resolution does not have) and vanishes as h -> 0 (nu_art ~ h). Not the
                        default until a wall-friction law carries that physics.
 
+``wall_friction``      C_f of a quadratic bed-shear law, tau = rho C_f |u_t| u_t on the fluid at every
+                       wall (:func:`solvers.sph.physics.wall_friction_pair`: each wall particle's
+                       share spread over the fluid near it with the kernel, normalised by the
+                       kernel's first moment about a plane on the lattice, so that over a plane
+                       wall the force per unit area is the law's within 1 %: tested in 2D and 3D);
+                       the drag law of shallow-water tsunami models, Manning's n giving C_f = g n^2
+                       / d^(1/3) at depth d (n = 0.01, the Seaside far field's, is C_f = 0.003 at
+                       d = 0.035 m). Default 0: off. It is the physics the numerical friction of
+                       the wall pairs' artificial viscosity stands in for, but that viscosity cannot
+                       yet go: in the nested Seaside town at dx 0.05 m every run with less of it
+                       stopped when the bore struck the buildings (a splash particle at 500 kg/m^3
+                       or moving over half the cell skin in half a step): --wall-viscosity-direction
+                       normal with C_f 0.003 at 3.29 s, --wall-viscosity 0.1 with it at 3.13 s and
+                       without it at 3.47 s, 0.5 with it at 3.70 s, the Riemann wall term with the
+                       normal viscosity and C_f at 1.63 s; the defaults run the 8.2 s.
+
 ``riemann_limiter``    the dissipation of a linearised Riemann solver with the low-dissipation limiter
                        of Zhang, Hu & Adams (2017) (:func:`solvers.sph.physics.riemann_pi`; 3 in the
                        paper; default 0: off). Between fluid particles it acts along the pair's line;

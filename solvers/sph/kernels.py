@@ -326,13 +326,22 @@ def compute_rates(x, y, z, vx, vy, vz, rho, pr2, mass, kind, halo, nbx, nby, nbz
                     sax += tx
                     say += ty
                     saz += tz
-                    if C.cf_w != 0.0:
-                        tx, ty, tz = P.wall_friction_pair(
-                            dx * dx + dy * dy + dz * dz, vxi - vx[j], vyi - vy[j], vzi - vz[j],
-                            mass[j], rho[j], nbx[j], nby[j], nbz[j], C)
-                        sax += tx
-                        say += ty
-                        saz += tz
+            if C.cf_w != 0.0:
+                # the bed shear: a pass of its own (inside the pass above it slowed the default
+                # loop by 15 %: the compiler lays the whole loop out anew)
+                for k in range(m):
+                    j = buf[k]
+                    if kind[j] != BOUNDARY:
+                        continue
+                    dx = xi - x[j]
+                    dy = yi - y[j]
+                    dz = zi - z[j]
+                    tx, ty, tz = P.wall_friction_pair(
+                        dx * dx + dy * dy + dz * dz, vxi - vx[j], vyi - vy[j], vzi - vz[j],
+                        mass[j], rho[j], nbx[j], nby[j], nbz[j], C)
+                    sax += tx
+                    say += ty
+                    saz += tz
             (ax[i], ay[i], az[i], drho[i], xsx[i], xsy[i],
              xsz[i]) = P.fluid_rates(sax, say, saz, sd, sdd, sxx, sxy, sxz, C)
             if C.shift_ah != 0.0:
